@@ -1,0 +1,18 @@
+//! `lhmm`: the library behind `lhmm-mpi`, a Lagrangian Heterogeneous Multiscale Method
+//! (LHMM) for pressure-sensitive adhesives.
+//!
+//! Layout (mirrors DESIGN.md §2):
+//! - [`sdpd`]: kernels, neighbour search, pair forces, integrator — shared by both scales;
+//! - [`micro`]: the deforming periodic cell and the Irving–Kirkwood stress;
+//! - [`io`]: case parsing and validation (the only place that sees TOML), outputs;
+//! - [`scene`]: scene drivers (equilibrium, shear);
+//! - [`parallel`]: MPI roles and transport.
+
+pub mod error;
+pub mod io;
+pub mod micro;
+pub mod parallel;
+pub mod scene;
+pub mod sdpd;
+
+pub use error::{Error, Result};

@@ -1,0 +1,1 @@
+//! Microscale: the deforming periodic cell and the Irving–Kirkwood stress.

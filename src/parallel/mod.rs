@@ -1,0 +1,1 @@
+//! MPI roles and transport.

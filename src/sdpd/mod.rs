@@ -1,0 +1,1 @@
+//! SDPD engine shared by both scales.
