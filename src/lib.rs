@@ -10,6 +10,7 @@
 
 pub mod error;
 pub mod io;
+pub mod linalg;
 pub mod micro;
 pub mod parallel;
 pub mod scene;

@@ -1,1 +1,3 @@
 //! Microscale: the deforming periodic cell and the Irving–Kirkwood stress.
+
+pub mod cell;

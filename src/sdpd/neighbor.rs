@@ -1,0 +1,268 @@
+//! Cell-list neighbour search in a (possibly skewed) periodic cell, producing a half pair
+//! list (each interacting pair once, for Newton's third law).
+//!
+//! Bins are laid out in fractional coordinates with perpendicular widths >= h/reach, so
+//! every pair closer than h lies within `reach` bins along each lattice direction, for any
+//! cell shape. Each stencil offset is walked *unwrapped*: the wrapped target bin and its
+//! lattice image follow from it, so a pair is found once per image and no minimum-image
+//! convention is needed (and nothing breaks when a cell is only 2 cutoffs wide).
+
+use crate::micro::cell::{Cell, Vector};
+
+/// Interacting pairs (r_ij < h) in structure-of-arrays form.
+#[derive(Debug, Clone, Default)]
+pub struct PairList<const D: usize> {
+    /// First particle of each pair.
+    pub i: Vec<u32>,
+    /// Second particle of each pair.
+    pub j: Vec<u32>,
+    /// r_ij = r_i - r_j (with the right periodic image) [length].
+    pub rij: Vec<Vector<D>>,
+    /// |r_ij| [length].
+    pub r: Vec<f64>,
+}
+
+impl<const D: usize> PairList<D> {
+    /// Number of pairs.
+    pub fn len(&self) -> usize {
+        self.i.len()
+    }
+    /// Whether the list is empty.
+    pub fn is_empty(&self) -> bool {
+        self.i.is_empty()
+    }
+    fn clear(&mut self) {
+        self.i.clear();
+        self.j.clear();
+        self.rij.clear();
+        self.r.clear();
+    }
+}
+
+/// Reusable cell-list buffers.
+#[derive(Debug, Clone)]
+pub struct CellList<const D: usize> {
+    reach: i64,
+    nbins: [usize; D],
+    start: Vec<u32>,
+    order: Vec<u32>,
+    bin_of: Vec<u32>,
+    sorted: Vec<Vector<D>>,
+    stencil: Vec<[i64; D]>,
+}
+
+impl<const D: usize> Default for CellList<D> {
+    fn default() -> Self {
+        Self::new(2)
+    }
+}
+
+impl<const D: usize> CellList<D> {
+    /// Bins of width >= h/reach (reach 2 checks ~40% fewer candidates than reach 1 in 3D).
+    pub fn new(reach: usize) -> Self {
+        let reach = reach.max(1) as i64;
+        CellList {
+            reach,
+            nbins: [1; D],
+            start: Vec::new(),
+            order: Vec::new(),
+            bin_of: Vec::new(),
+            sorted: Vec::new(),
+            stencil: half_stencil::<D>(reach),
+        }
+    }
+
+    /// Bins along each lattice direction of the last build.
+    pub fn bins(&self) -> [usize; D] {
+        self.nbins
+    }
+
+    /// Particle indices sorted by bin (useful for reordering storage for locality).
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// Rebuild `pairs` with every pair closer than `rc`. Positions must be wrapped.
+    pub fn build(&mut self, cell: &Cell<D>, pos: &[Vector<D>], rc: f64, pairs: &mut PairList<D>) {
+        pairs.clear();
+        let n = pos.len();
+        let widths = cell.widths();
+        let mut total = 1usize;
+        for k in 0..D {
+            let nb = ((widths[k] * self.reach as f64 / rc).floor() as usize).max(1);
+            self.nbins[k] = nb;
+            total *= nb;
+        }
+        // Bin every particle (counting sort).
+        self.bin_of.resize(n, 0);
+        self.start.clear();
+        self.start.resize(total + 1, 0);
+        let hinv = cell.inverse();
+        for (b, r) in self.bin_of.iter_mut().zip(pos) {
+            let s = hinv * r;
+            let mut lin = 0usize;
+            for k in (0..D).rev() {
+                let nb = self.nbins[k];
+                let i = ((s[k] * nb as f64).floor() as i64).clamp(0, nb as i64 - 1) as usize;
+                lin = lin * nb + i;
+            }
+            *b = lin as u32;
+            self.start[lin + 1] += 1;
+        }
+        for b in 0..total {
+            self.start[b + 1] += self.start[b];
+        }
+        let mut fill: Vec<u32> = self.start[..total].to_vec();
+        self.order.resize(n, 0);
+        for (p, &b) in self.bin_of.iter().enumerate() {
+            self.order[fill[b as usize] as usize] = p as u32;
+            fill[b as usize] += 1;
+        }
+        self.sorted.clear();
+        self.sorted.extend(self.order.iter().map(|&p| pos[p as usize]));
+
+        let rc2 = rc * rc;
+        let h = cell.matrix();
+        let mut a = [0usize; D];
+        for lin_a in 0..total {
+            // multi-index of bin A (axis 0 fastest)
+            let mut rem = lin_a;
+            for k in 0..D {
+                a[k] = rem % self.nbins[k];
+                rem /= self.nbins[k];
+            }
+            let (a0, a1) = (self.start[lin_a] as usize, self.start[lin_a + 1] as usize);
+            if a0 == a1 {
+                continue;
+            }
+            for off in &self.stencil {
+                let mut lin_b = 0usize;
+                let mut image = Vector::<D>::zeros();
+                for k in (0..D).rev() {
+                    let nb = self.nbins[k] as i64;
+                    let ub = a[k] as i64 + off[k];
+                    lin_b = lin_b * nb as usize + ub.rem_euclid(nb) as usize;
+                    image[k] = ub.div_euclid(nb) as f64;
+                }
+                let shift = h * image;
+                let (b0, b1) = (self.start[lin_b] as usize, self.start[lin_b + 1] as usize);
+                let self_bin = off.iter().all(|&o| o == 0);
+                for p in a0..a1 {
+                    let xi = self.sorted[p] - shift;
+                    let q0 = if self_bin { p + 1 } else { b0 };
+                    for q in q0..b1 {
+                        let d = xi - self.sorted[q];
+                        let r2 = d.norm_squared();
+                        if r2 < rc2 {
+                            pairs.i.push(self.order[p]);
+                            pairs.j.push(self.order[q]);
+                            pairs.rij.push(d);
+                            pairs.r.push(r2.sqrt());
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Offsets in {-reach..reach}^D that are zero or lexicographically positive (first nonzero
+/// component > 0): exactly one of +o and -o for every o != 0.
+fn half_stencil<const D: usize>(reach: i64) -> Vec<[i64; D]> {
+    let side = (2 * reach + 1) as usize;
+    let total = side.pow(D as u32);
+    (0..total)
+        .map(|mut idx| {
+            let mut o = [0i64; D];
+            for x in o.iter_mut() {
+                *x = (idx % side) as i64 - reach;
+                idx /= side;
+            }
+            o
+        })
+        .filter(|o| match o.iter().find(|&&x| x != 0) {
+            None => true,
+            Some(&x) => x > 0,
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::micro::cell::Matrix;
+    use rand::{RngExt, SeedableRng};
+    use std::collections::BTreeSet;
+
+    /// All pairs (i<j, rounded displacement) by brute force over images.
+    fn brute<const D: usize>(cell: &Cell<D>, pos: &[Vector<D>], rc: f64) -> BTreeSet<(u32, u32)> {
+        let mut set = BTreeSet::new();
+        let h = cell.matrix();
+        let range: Vec<i64> = (-2..=2).collect();
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                let mut count = 0;
+                let mut idx = vec![0usize; D];
+                loop {
+                    let m = Vector::<D>::from_fn(|k, _| range[idx[k]] as f64);
+                    if (pos[i] - pos[j] - h * m).norm() < rc {
+                        count += 1;
+                    }
+                    let mut k = 0;
+                    while k < D {
+                        idx[k] += 1;
+                        if idx[k] < range.len() {
+                            break;
+                        }
+                        idx[k] = 0;
+                        k += 1;
+                    }
+                    if k == D {
+                        break;
+                    }
+                }
+                assert!(count <= 1, "two images within the cutoff");
+                if count == 1 {
+                    set.insert((i as u32, j as u32));
+                }
+            }
+        }
+        set
+    }
+
+    fn check<const D: usize>(h: Matrix<D>, rc: f64, n: usize, reach: usize) {
+        let cell = Cell::from_matrix(h);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let pos: Vec<Vector<D>> = (0..n)
+            .map(|_| {
+                let s = Vector::<D>::from_fn(|_, _| rng.random::<f64>());
+                cell.matrix() * s
+            })
+            .collect();
+        let mut cl = CellList::<D>::new(reach);
+        let mut pairs = PairList::default();
+        cl.build(&cell, &pos, rc, &mut pairs);
+        let got: BTreeSet<(u32, u32)> = pairs
+            .i
+            .iter()
+            .zip(&pairs.j)
+            .map(|(&a, &b)| (a.min(b), a.max(b)))
+            .collect();
+        assert_eq!(got.len(), pairs.len(), "a pair was listed twice");
+        assert_eq!(got, brute(&cell, &pos, rc));
+        for p in 0..pairs.len() {
+            let (i, j) = (pairs.i[p] as usize, pairs.j[p] as usize);
+            let d = cell.minimum_image(&(pos[i] - pos[j]));
+            assert!((d - pairs.rij[p]).norm() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn matches_brute_force_in_rectangular_and_skewed_cells() {
+        for reach in [1, 2] {
+            check::<2>(Matrix::<2>::new(10.0, 0.0, 0.0, 7.0), 3.0, 300, reach);
+            check::<2>(Matrix::<2>::new(10.0, 4.9, 0.0, 6.1), 3.0, 300, reach);
+            check::<3>(Matrix::<3>::new(9.0, 2.0, -1.0, 0.0, 7.0, 3.0, 0.0, 0.0, 6.5), 3.0, 400, reach);
+        }
+    }
+}
