@@ -7,7 +7,7 @@
 //! lattice image follow from it, so a pair is found once per image and no minimum-image
 //! convention is needed (and nothing breaks when a cell is only 2 cutoffs wide).
 
-use crate::micro::cell::{Cell, Vector};
+use crate::micro::cell::{Cell, Matrix, Vector};
 
 /// Interacting pairs (r_ij < h) in structure-of-arrays form.
 #[derive(Debug, Clone, Default)]
@@ -36,6 +36,74 @@ impl<const D: usize> PairList<D> {
         self.j.clear();
         self.rij.clear();
         self.r.clear();
+    }
+}
+
+/// Candidate pairs closer than the list radius (cutoff + skin) at the last build, each with
+/// the lattice image it was found at, so distances can be refreshed every step.
+#[derive(Debug, Clone, Default)]
+pub struct Candidates<const D: usize> {
+    /// First particle.
+    pub i: Vec<u32>,
+    /// Second particle.
+    pub j: Vec<u32>,
+    /// Index into `images`.
+    pub image: Vec<u16>,
+    /// Distinct lattice images n (integer components): r_ij = r_i - r_j - H n.
+    pub images: Vec<Vector<D>>,
+}
+
+impl<const D: usize> Candidates<D> {
+    /// Number of candidate pairs.
+    pub fn len(&self) -> usize {
+        self.i.len()
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.i.is_empty()
+    }
+    fn clear(&mut self) {
+        self.i.clear();
+        self.j.clear();
+        self.image.clear();
+        self.images.clear();
+    }
+    fn image_index(&mut self, n: &Vector<D>) -> u16 {
+        match self.images.iter().position(|m| m == n) {
+            Some(k) => k as u16,
+            None => {
+                self.images.push(*n);
+                (self.images.len() - 1) as u16
+            }
+        }
+    }
+
+    /// Fill `pairs` with the candidates closer than `rc` at the current positions (which
+    /// must not have been re-wrapped since the build) and cell.
+    pub fn select(&self, cell: &Cell<D>, pos: &[Vector<D>], rc: f64, pairs: &mut PairList<D>) {
+        let shifts: Vec<Vector<D>> = self.images.iter().map(|n| cell.matrix() * n).collect();
+        let rc2 = rc * rc;
+        let n = self.i.len();
+        pairs.i.resize(n, 0);
+        pairs.j.resize(n, 0);
+        pairs.rij.resize(n, Vector::<D>::zeros());
+        pairs.r.resize(n, 0.0);
+        // Branch-free compaction: write every candidate, advance only past the close ones.
+        let mut m = 0;
+        for k in 0..n {
+            let (i, j) = (self.i[k], self.j[k]);
+            let d = pos[i as usize] - pos[j as usize] - shifts[self.image[k] as usize];
+            let r2 = d.norm_squared();
+            pairs.i[m] = i;
+            pairs.j[m] = j;
+            pairs.rij[m] = d;
+            pairs.r[m] = r2.sqrt();
+            m += usize::from(r2 < rc2);
+        }
+        pairs.i.truncate(m);
+        pairs.j.truncate(m);
+        pairs.rij.truncate(m);
+        pairs.r.truncate(m);
     }
 }
 
@@ -82,9 +150,9 @@ impl<const D: usize> CellList<D> {
         &self.order
     }
 
-    /// Rebuild `pairs` with every pair closer than `rc`. Positions must be wrapped.
-    pub fn build(&mut self, cell: &Cell<D>, pos: &[Vector<D>], rc: f64, pairs: &mut PairList<D>) {
-        pairs.clear();
+    /// Rebuild `out` with every pair closer than `rc`. Positions must be wrapped.
+    pub fn build(&mut self, cell: &Cell<D>, pos: &[Vector<D>], rc: f64, out: &mut Candidates<D>) {
+        out.clear();
         let n = pos.len();
         let widths = cell.widths();
         let mut total = 1usize;
@@ -145,6 +213,7 @@ impl<const D: usize> CellList<D> {
                     image[k] = ub.div_euclid(nb) as f64;
                 }
                 let shift = h * image;
+                let image_idx = out.image_index(&image);
                 let (b0, b1) = (self.start[lin_b] as usize, self.start[lin_b + 1] as usize);
                 let self_bin = off.iter().all(|&o| o == 0);
                 for p in a0..a1 {
@@ -154,15 +223,92 @@ impl<const D: usize> CellList<D> {
                         let d = xi - self.sorted[q];
                         let r2 = d.norm_squared();
                         if r2 < rc2 {
-                            pairs.i.push(self.order[p]);
-                            pairs.j.push(self.order[q]);
-                            pairs.rij.push(d);
-                            pairs.r.push(r2.sqrt());
+                            out.i.push(self.order[p]);
+                            out.j.push(self.order[q]);
+                            out.image.push(image_idx);
                         }
                     }
                 }
             }
         }
+    }
+}
+
+/// A Verlet list: candidates within h + skin, rebuilt only when a pair outside the list
+/// could have come within h. Under a deforming cell the test includes the affine stretch:
+/// with F the deformation and delta the largest non-affine displacement since the build, a
+/// pair that was >= h + skin apart is still >= (1 - |F - I|)(h + skin) - 2 delta.
+/// Positions must not be re-wrapped between builds (the stored images would go stale);
+/// [`VerletList::needs_rebuild`] tells the owner when wrapping is allowed.
+#[derive(Debug, Clone)]
+pub struct VerletList<const D: usize> {
+    cells: CellList<D>,
+    cand: Candidates<D>,
+    skin: f64,
+    disp: Vec<Vector<D>>,
+    deform: Matrix<D>,
+    remaps: u64,
+    valid: bool,
+    builds: u64,
+}
+
+impl<const D: usize> VerletList<D> {
+    /// A list with the given skin [length].
+    pub fn new(skin: f64) -> Self {
+        VerletList {
+            cells: CellList::new(2),
+            cand: Candidates::default(),
+            skin,
+            disp: Vec::new(),
+            deform: Matrix::<D>::identity(),
+            remaps: 0,
+            valid: false,
+            builds: 0,
+        }
+    }
+
+    /// Number of builds so far.
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
+
+    /// Force a rebuild at the next call.
+    pub fn invalidate(&mut self) {
+        self.valid = false;
+    }
+
+    /// Record a drift step r <- E (r + dt u).
+    pub fn note_drift(&mut self, vel: &[Vector<D>], dt: f64, e: &Matrix<D>) {
+        self.deform = e * self.deform;
+        for (d, u) in self.disp.iter_mut().zip(vel) {
+            *d = e * (*d + u * dt);
+        }
+    }
+
+    /// Whether the list must be rebuilt before it is used with cutoff `rc` in `cell`.
+    pub fn needs_rebuild(&self, cell: &Cell<D>, rc: f64) -> bool {
+        if !self.valid || cell.remaps() != self.remaps {
+            return true;
+        }
+        let stretch = (self.deform - Matrix::<D>::identity()).norm();
+        let delta = self.disp.iter().map(|d| d.norm_squared()).fold(0.0, f64::max).sqrt();
+        (1.0 - stretch) * (rc + self.skin) - 2.0 * delta < rc
+    }
+
+    /// Rebuild from wrapped positions.
+    pub fn rebuild(&mut self, cell: &Cell<D>, pos: &[Vector<D>], rc: f64) {
+        self.cells.build(cell, pos, rc + self.skin, &mut self.cand);
+        self.disp.clear();
+        self.disp.resize(pos.len(), Vector::<D>::zeros());
+        self.deform = Matrix::<D>::identity();
+        self.remaps = cell.remaps();
+        self.valid = true;
+        self.builds += 1;
+    }
+
+    /// Pairs closer than `rc` now.
+    pub fn select(&self, cell: &Cell<D>, pos: &[Vector<D>], rc: f64, pairs: &mut PairList<D>) {
+        self.cand.select(cell, pos, rc, pairs);
     }
 }
 
@@ -190,7 +336,6 @@ fn half_stencil<const D: usize>(reach: i64) -> Vec<[i64; D]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::micro::cell::Matrix;
     use rand::{RngExt, SeedableRng};
     use std::collections::BTreeSet;
 
@@ -240,8 +385,11 @@ mod tests {
             })
             .collect();
         let mut cl = CellList::<D>::new(reach);
+        let mut cand = Candidates::default();
+        // Build with a skin, then select at the cutoff: the same pairs as brute force.
+        cl.build(&cell, &pos, rc + 0.4, &mut cand);
         let mut pairs = PairList::default();
-        cl.build(&cell, &pos, rc, &mut pairs);
+        cand.select(&cell, &pos, rc, &mut pairs);
         let got: BTreeSet<(u32, u32)> = pairs
             .i
             .iter()

@@ -1,0 +1,103 @@
+//! The fused SDPD pair loop: pressure, friction and noise per pair in one pass (each term's
+//! physics lives in its own file), forces applied with Newton's third law, and the pair
+//! virial for the Irving–Kirkwood stress.
+
+use super::fluid::Fluid;
+use super::neighbor::PairList;
+use super::noise::Stream;
+use super::particles::Particles;
+use crate::micro::cell::{Matrix, Vector};
+
+/// Pair virial sum_{i<j} r_ij (x) f_ij by force family [energy].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairVirial<const D: usize> {
+    /// Pressure (conservative) part.
+    pub pressure: Matrix<D>,
+    /// Friction part.
+    pub viscous: Matrix<D>,
+    /// Thermal-noise part.
+    pub noise: Matrix<D>,
+}
+
+impl<const D: usize> Default for PairVirial<D> {
+    fn default() -> Self {
+        PairVirial {
+            pressure: Matrix::<D>::zeros(),
+            viscous: Matrix::<D>::zeros(),
+            noise: Matrix::<D>::zeros(),
+        }
+    }
+}
+
+impl<const D: usize> PairVirial<D> {
+    /// Sum of the families.
+    pub fn total(&self) -> Matrix<D> {
+        self.pressure + self.viscous + self.noise
+    }
+}
+
+/// Pressures from the summation densities.
+pub fn pressures<const D: usize>(fluid: &Fluid, p: &mut Particles<D>) {
+    for ((pr, d), m) in p.pressure.iter_mut().zip(&p.density).zip(&p.mass) {
+        *pr = fluid.eos.pressure(d * m);
+    }
+}
+
+/// Overwrite `p.force` with the SDPD pair forces. `grad` is the imposed velocity gradient
+/// (velocities are peculiar, so v_ij = u_ij + L r_ij); `rng` = None switches the noise off.
+#[allow(clippy::too_many_arguments)]
+pub fn pair_forces<const D: usize>(
+    fluid: &Fluid,
+    pairs: &PairList<D>,
+    kernel_f: &[f64],
+    p: &mut Particles<D>,
+    grad: &Matrix<D>,
+    dt: f64,
+    mut rng: Option<&mut Stream>,
+    mut virial: Option<&mut PairVirial<D>>,
+) {
+    p.force.fill(Vector::<D>::zeros());
+    if let Some(v) = virial.as_deref_mut() {
+        *v = PairVirial::default();
+    }
+    if fluid.noise.is_off() {
+        rng = None;
+    }
+    let (a, b) = (fluid.friction.a, fluid.friction.b);
+    let inv_sqrt_dt = 1.0 / dt.sqrt();
+    let shear_free = grad.iter().all(|&x| x == 0.0);
+    for k in 0..pairs.len() {
+        let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
+        let rij = pairs.rij[k];
+        let r = pairs.r[k];
+        let f = kernel_f[k];
+        let e = if r > 0.0 { rij / r } else { Vector::<D>::zeros() };
+        let (di, dj) = (p.density[i], p.density[j]);
+
+        let fp = rij * ((p.pressure[i] / (di * di) + p.pressure[j] / (dj * dj)) * f);
+
+        let mut vij = p.vel[i] - p.vel[j];
+        if !shear_free {
+            vij += grad * rij;
+        }
+        let w = f / (di * dj);
+        let fv = (vij * a + e * (b * e.dot(&vij))) * (-w);
+
+        let mut total = fp + fv;
+        let fr = rng
+            .as_deref_mut()
+            .map(|g| fluid.noise.pair_force(w, inv_sqrt_dt, &e, g));
+        if let Some(fr) = fr {
+            total += fr;
+        }
+        p.force[i] += total;
+        p.force[j] -= total;
+        if let Some(v) = virial.as_deref_mut() {
+            v.pressure += rij * fp.transpose();
+            v.viscous += rij * fv.transpose();
+            if let Some(fr) = fr {
+                v.noise += rij * fr.transpose();
+            }
+        }
+    }
+}

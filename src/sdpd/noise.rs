@@ -1,0 +1,80 @@
+//! Thermal noise of SDPD: per pair, a symmetric Wiener matrix dW_ij = dW_ji, so the force on
+//! j is minus the force on i and momentum is conserved exactly.
+//!
+//! The random force on i from j is (A dW̄ + B tr(dW)/D I) . e / dt with dW̄ the traceless
+//! symmetric part. With independent entries of variance dt, E[(dW̄ e)(dW̄ e)^T] =
+//! dt [I/2 + (1/2 - 1/D) e e^T] and E[(tr dW/D)^2] = dt/D. Matching 2 kBT times the friction
+//! matrix (a I + b e e^T) F/(d_i d_j) gives A^2 = 4 kBT a F/(d_i d_j) and
+//! B^2 = 2 D kBT (b - a (D-2)/D) F/(d_i d_j). In 2D this is the paper's B; in 3D the factor
+//! is 6, not 4 (the equipartition test tells them apart).
+
+use crate::micro::cell::Vector;
+use rand::{Rng, RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+use super::viscous::Friction;
+
+/// The random stream type of every simulation (counter-based ChaCha8).
+pub type Stream = ChaCha8Rng;
+
+/// An independent stream keyed by the case seed and an object id (replica, macro particle):
+/// same key, same numbers, whatever the rank layout.
+pub fn stream(seed: u64, id: u64) -> Stream {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(id);
+    rng
+}
+
+/// Squared noise amplitudes per unit F_ij/(d_i d_j): A^2 and B^2 coefficients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThermalNoise {
+    /// 4 kBT a.
+    pub a2: f64,
+    /// 2 D kBT (b - a (D-2)/D).
+    pub b2: f64,
+    /// A^2 (1 - 1/D) + B^2 / D per unit F/(d_i d_j): the longitudinal variance.
+    pub longitudinal: f64,
+}
+
+impl ThermalNoise {
+    /// Amplitudes for thermal energy `kbt` and the friction `fr` in `dim` dimensions.
+    pub fn new(dim: usize, kbt: f64, fr: &Friction) -> Self {
+        let d = dim as f64;
+        let a2 = 4.0 * kbt * fr.a;
+        let b2 = 2.0 * d * kbt * (fr.b - fr.a * (d - 2.0) / d);
+        ThermalNoise {
+            a2,
+            b2,
+            longitudinal: a2 * (1.0 - 1.0 / d) + b2 / d,
+        }
+    }
+
+    /// Whether the noise is switched off (kBT = 0).
+    pub fn is_off(&self) -> bool {
+        self.a2 == 0.0 && self.b2 == 0.0
+    }
+
+    /// The random force on i from j for one pair and one step: `w` = F_ij/(d_i d_j),
+    /// `inv_sqrt_dt` = 1/sqrt(dt), `e` the unit pair vector.
+    ///
+    /// (A dW̄ + B tr(dW)/D I) . e is a Gaussian vector with transverse variance A^2 dt/2 per
+    /// component and longitudinal variance (A^2 (1 - 1/D) + B^2/D) dt, so it is drawn exactly
+    /// in law from D standard normals g: the projection g.e and the transverse part
+    /// g - (g.e) e of an isotropic Gaussian are independent. D normals per pair instead of
+    /// D(D+1)/2.
+    #[inline(always)]
+    pub fn pair_force<const D: usize, R: Rng>(
+        &self,
+        w: f64,
+        inv_sqrt_dt: f64,
+        e: &Vector<D>,
+        rng: &mut R,
+    ) -> Vector<D> {
+        let g = Vector::<D>::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal));
+        let gl = g.dot(e);
+        let transverse = (0.5 * self.a2 * w).sqrt() * inv_sqrt_dt;
+        let longitudinal = (self.longitudinal * w).sqrt() * inv_sqrt_dt;
+        g * transverse + e * ((longitudinal - transverse) * gl)
+    }
+}

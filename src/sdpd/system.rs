@@ -1,0 +1,220 @@
+//! One periodic SDPD system: particles in a deforming cell, advanced by velocity Verlet in
+//! SLLOD form (peculiar velocities; the affine flow L r is carried by the cell).
+
+use super::density;
+use super::fluid::Fluid;
+use super::forces::{self, PairVirial};
+use super::kernel::Kernel;
+use super::neighbor::{PairList, VerletList};
+use super::noise::Stream;
+use super::particles::Particles;
+use super::timestep::Limits;
+use crate::micro::cell::{expm, Cell, Matrix, Vector};
+use crate::{Error, Result};
+
+/// Verlet skin as a fraction of the cutoff.
+pub const SKIN_FRACTION: f64 = 0.15;
+
+/// Densities outside this band (rho/rho0) stop the run.
+pub const DENSITY_BAND: (f64, f64) = (0.5, 2.0);
+
+/// A periodic SDPD system and its integrator state.
+#[derive(Debug, Clone)]
+pub struct System<const D: usize> {
+    /// Particle storage.
+    pub particles: Particles<D>,
+    /// The periodic cell.
+    pub cell: Cell<D>,
+    /// The medium.
+    pub fluid: Fluid,
+    /// Current pairs.
+    pub pairs: PairList<D>,
+    /// F_ij per pair.
+    pub kernel_f: Vec<f64>,
+    /// Pair virial of the last force evaluation (when requested).
+    pub virial: PairVirial<D>,
+    /// Random stream of this system.
+    pub rng: Stream,
+    /// Simulated time.
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    list: VerletList<D>,
+    grad: Matrix<D>,
+    exp_grad: Matrix<D>,
+    dt: f64,
+}
+
+impl<const D: usize> System<D> {
+    /// A system at rest in the imposed flow `grad` = 0, forces evaluated.
+    pub fn new(particles: Particles<D>, cell: Cell<D>, fluid: Fluid, rng: Stream, dt: f64) -> Result<Self> {
+        let mut s = System {
+            particles,
+            cell,
+            fluid,
+            pairs: PairList::default(),
+            kernel_f: Vec::new(),
+            virial: PairVirial::default(),
+            rng,
+            time: 0.0,
+            step: 0,
+            list: VerletList::new(SKIN_FRACTION * fluid.kernel.support()),
+            grad: Matrix::<D>::zeros(),
+            exp_grad: Matrix::<D>::identity(),
+            dt,
+        };
+        for r in s.particles.pos.iter_mut() {
+            s.cell.wrap(r);
+        }
+        s.cell.check_width(s.fluid.kernel.support(), 0.0)?;
+        s.compute_forces(true, true)?;
+        Ok(s)
+    }
+
+    /// Time step.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Change the time step (recomputes the cell propagator).
+    pub fn set_dt(&mut self, dt: f64) {
+        self.dt = dt;
+        self.exp_grad = expm(&(self.grad * dt));
+    }
+
+    /// Imposed velocity gradient L (L_ab = d v_a / d x_b).
+    pub fn gradient(&self) -> &Matrix<D> {
+        &self.grad
+    }
+
+    /// Impose a (piecewise-constant) velocity gradient from now on.
+    pub fn set_gradient(&mut self, grad: Matrix<D>) {
+        self.grad = grad;
+        self.exp_grad = expm(&(grad * self.dt));
+    }
+
+    /// Time-step limits of the current state (deterministic forces only).
+    pub fn limits(&self) -> Result<Limits> {
+        let mut probe = self.clone();
+        probe.compute_forces(false, false)?;
+        let amax = probe
+            .particles
+            .force
+            .iter()
+            .zip(&probe.particles.mass)
+            .map(|(f, m)| f.norm() / m)
+            .fold(0.0, f64::max);
+        Ok(Limits::of(&self.fluid, &self.particles, &self.pairs, &self.kernel_f, amax))
+    }
+
+    /// One velocity-Verlet step. `want_virial`: keep the pair virial for the stress.
+    pub fn step(&mut self, want_virial: bool) -> Result<()> {
+        let dt = self.dt;
+        self.kick(0.5 * dt);
+        self.drift(dt)?;
+        self.compute_forces(want_virial, true)?;
+        self.kick(0.5 * dt);
+        self.time += dt;
+        self.step += 1;
+        self.check_finite()
+    }
+
+    /// u += h (f/m - L u): the SLLOD half kick.
+    fn kick(&mut self, h: f64) {
+        let p = &mut self.particles;
+        let l = self.grad;
+        for ((u, f), m) in p.vel.iter_mut().zip(&p.force).zip(&p.mass) {
+            let lu = l * *u;
+            *u += (f / *m - lu) * h;
+        }
+    }
+
+    /// r <- E (r + dt u) with E = exp(L dt); the cell deforms with the same E.
+    fn drift(&mut self, dt: f64) -> Result<()> {
+        self.cell.deform(&self.exp_grad);
+        self.cell.check_width(self.fluid.kernel.support(), self.time + dt)?;
+        let e = self.exp_grad;
+        let p = &mut self.particles;
+        for (r, u) in p.pos.iter_mut().zip(&p.vel) {
+            *r = e * (*r + u * dt);
+        }
+        self.list.note_drift(&p.vel, dt, &e);
+        Ok(())
+    }
+
+    /// Neighbours, densities, pressures and pair forces at the current positions.
+    pub fn compute_forces(&mut self, want_virial: bool, noise: bool) -> Result<()> {
+        let h = self.fluid.kernel.support();
+        if self.list.needs_rebuild(&self.cell, h) {
+            for r in self.particles.pos.iter_mut() {
+                self.cell.wrap(r);
+            }
+            self.list.rebuild(&self.cell, &self.particles.pos, h);
+        }
+        self.list.select(&self.cell, &self.particles.pos, h, &mut self.pairs);
+        density::summation(&self.fluid.kernel, &self.pairs, &mut self.particles.density, &mut self.kernel_f);
+        self.check_density()?;
+        forces::pressures(&self.fluid, &mut self.particles);
+        forces::pair_forces(
+            &self.fluid,
+            &self.pairs,
+            &self.kernel_f,
+            &mut self.particles,
+            &self.grad,
+            self.dt,
+            noise.then_some(&mut self.rng),
+            want_virial.then_some(&mut self.virial),
+        );
+        Ok(())
+    }
+
+    fn check_density(&self) -> Result<()> {
+        let rho0 = self.fluid.eos.rho0;
+        let p = &self.particles;
+        for (i, (d, m)) in p.density.iter().zip(&p.mass).enumerate() {
+            let x = d * m / rho0;
+            if !(DENSITY_BAND.0..=DENSITY_BAND.1).contains(&x) {
+                return Err(Error::numerics(format!(
+                    "density out of range at step {}, time {:.4}: particle {i} has rho/rho0 = {x:.4} \
+                     (allowed {}..{}). The time step is too large, the sound speed too low for the \
+                     flow, or particles are clumping; lower time.dt_factor or raise sdpd.c",
+                    self.step, self.time, DENSITY_BAND.0, DENSITY_BAND.1
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    fn check_finite(&self) -> Result<()> {
+        let p = &self.particles;
+        for (i, (r, u)) in p.pos.iter().zip(&p.vel).enumerate() {
+            if !(r.iter().all(|x| x.is_finite()) && u.iter().all(|x| x.is_finite())) {
+                return Err(Error::numerics(format!(
+                    "non-finite position or velocity of particle {i} at step {}, time {:.4}; the \
+                     time step is above the stability limit for this state (lower time.dt_factor)",
+                    self.step, self.time
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Kinetic part sum m u (x) u [energy].
+    pub fn kinetic_tensor(&self) -> Matrix<D> {
+        let p = &self.particles;
+        p.vel
+            .iter()
+            .zip(&p.mass)
+            .fold(Matrix::<D>::zeros(), |acc, (u, m)| acc + u * u.transpose() * *m)
+    }
+
+    /// Neighbour-list builds so far.
+    pub fn list_builds(&self) -> u64 {
+        self.list.builds()
+    }
+
+    /// Streaming velocity L r at a position.
+    pub fn streaming_velocity(&self, r: &Vector<D>) -> Vector<D> {
+        self.grad * r
+    }
+}
