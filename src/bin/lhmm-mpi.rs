@@ -1,1 +1,74 @@
-fn main() {}
+//! `lhmm-mpi CASE.toml [--out DIR] [--set key.path=value]... [--check] [--keys]`
+//!
+//! Exit codes: 0 success, 2 bad input (case or command line), 3 numerical stop,
+//! 4 I/O or parallel failure.
+
+use clap::Parser;
+use lhmm::io::cli::Cli;
+use lhmm::parallel::World;
+use lhmm::scene::{self, RunOptions};
+use lhmm::{Error, Result};
+use std::io::Write;
+
+fn main() {
+    let cli = Cli::parse();
+    if cli.keys {
+        print!("{}", lhmm::io::reference::markdown());
+        return;
+    }
+    let code = match lhmm::parallel::init() {
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+        Ok(world) => {
+            init_logger(world.rank());
+            let code = match run(&cli, &world) {
+                Ok(()) => 0,
+                Err(e) => {
+                    report(&e, world.rank());
+                    e.exit_code()
+                }
+            };
+            drop(world); // MPI_Finalize before exiting
+            code
+        }
+    };
+    std::process::exit(code);
+}
+
+/// Load the case, then check or run it.
+fn run(cli: &Cli, world: &World) -> Result<()> {
+    cli.reject_unsupported()?;
+    let (case, resolved_case_toml) = lhmm::io::load_case(cli.case_path()?, &cli.sets)?;
+    if cli.check {
+        let plan = scene::plan(&case)?;
+        if world.rank() == 0 {
+            print!("{plan}");
+            println!("case OK");
+        }
+        return Ok(());
+    }
+    let opts = RunOptions {
+        out_dir: cli.out_dir()?,
+        resolved_case_toml,
+    };
+    scene::run(&case, &opts, world)
+}
+
+/// Input errors are detected identically on every rank, so only rank 0 reports them;
+/// other errors may be local to a rank, so every rank reports those.
+fn report(e: &Error, rank: usize) {
+    match (e, rank) {
+        (_, 0) => eprintln!("error: {e}"),
+        (Error::Case { .. }, _) => {}
+        _ => eprintln!("error (rank {rank}): {e}"),
+    }
+}
+
+/// Log to stderr at `info` unless RUST_LOG says otherwise; each line starts `[rN LEVEL]`.
+fn init_logger(rank: usize) {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("info"))
+        .format(move |buf, record| writeln!(buf, "[r{rank} {}] {}", record.level(), record.args()))
+        .init();
+}

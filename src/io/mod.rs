@@ -1,5 +1,123 @@
 //! The input/output layer: case files (TOML -> typed structs), the key reference, outputs.
+//!
+//! Loading a case ([`load_case`]) goes: read the file -> parse TOML into a table -> apply
+//! `--set` overrides ([`overrides`]) -> check the table against the key reference
+//! ([`validate::check_table`]: unknown keys, types, names) -> deserialise into [`Case`] ->
+//! check every value ([`Case::validate`]). Every failure is an [`Error::Case`] naming the
+//! dotted key (exit code 2), except an unreadable file ([`Error::Io`], naming the path).
 
 pub mod case;
+pub mod cli;
+pub mod overrides;
+pub mod reference;
+pub mod validate;
 
 pub use case::Case;
+
+use crate::{Error, Result};
+use std::path::Path;
+use toml::Table;
+
+/// Read, override, check and deserialise a case file. Returns the case and its resolved
+/// TOML (after overrides, with every default filled in), which a run copies into its
+/// output directory; loading that text again gives the same case.
+pub fn load_case(path: &Path, sets: &[String]) -> Result<(Case, String)> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::Io(format!("cannot read case file `{}`: {e}", path.display())))?;
+    let mut table = parse_table(&text, &path.display().to_string())?;
+    overrides::apply_all(&mut table, sets)?;
+    let case = case_from_table(table)?;
+    let resolved = resolved_toml(&case)?;
+    Ok((case, resolved))
+}
+
+/// Parse and check case text (no overrides), e.g. a resolved case or a test fixture.
+/// `origin` names the text in messages.
+pub fn case_from_str(text: &str, origin: &str) -> Result<Case> {
+    case_from_table(parse_table(text, origin)?)
+}
+
+/// Check a table against the key reference, deserialise it and validate the values.
+pub fn case_from_table(table: Table) -> Result<Case> {
+    validate::check_table(&table)?;
+    let case: Case = table.try_into().map_err(|e: toml::de::Error| {
+        // The structural check should have caught everything serde can reject; this is
+        // the fallback, still without a panic.
+        Error::case("case", e.to_string().trim().to_string())
+    })?;
+    case.validate()?;
+    if case.scene == case::SceneKind::Equilibrium
+        && (case.flow.shear_rate.is_some()
+            || case.flow.gradient.is_some()
+            || !case.flow.segments.is_empty())
+    {
+        log::warn!("scene `equilibrium` ignores the [flow] table");
+    }
+    Ok(case)
+}
+
+/// The case as TOML text with every default filled in (absent optional keys stay absent).
+pub fn resolved_toml(case: &Case) -> Result<String> {
+    toml::to_string(case).map_err(|e| Error::Io(format!("cannot write the resolved case: {e}")))
+}
+
+/// Parse TOML text into a table; a syntax error names the key being parsed (the dotted
+/// path of the line it is on) and the line and column in `origin`.
+fn parse_table(text: &str, origin: &str) -> Result<Table> {
+    toml::from_str::<Table>(text).map_err(|e| {
+        let offset = e.span().map_or(0, |s| s.start).min(text.len());
+        let line = text[..offset].matches('\n').count() + 1;
+        let column = text[..offset]
+            .rfind('\n')
+            .map_or(offset, |nl| offset - nl - 1)
+            + 1;
+        let key = syntax_error_key(text, line).unwrap_or_else(|| origin.to_string());
+        Error::case(
+            key,
+            format!(
+                "TOML syntax error at line {line}, column {column} of `{origin}`: {}",
+                e.message().trim()
+            ),
+        )
+    })
+}
+
+/// Best guess of the dotted key on line `line` (1-based): the last `[table]` header above
+/// it joined with the text before `=` on that line.
+fn syntax_error_key(text: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let here = lines.get(line.checked_sub(1)?)?.trim();
+    if let Some(h) = here.strip_prefix('[') {
+        let name = h
+            .trim_start_matches('[')
+            .split(']')
+            .next()
+            .unwrap_or("")
+            .trim();
+        return (!name.is_empty()).then(|| name.to_string());
+    }
+    let header = lines[..line - 1]
+        .iter()
+        .rev()
+        .map(|l| l.trim())
+        .find(|l| l.starts_with('['))
+        .map(|l| {
+            l.trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string()
+        })
+        .unwrap_or_default();
+    let key = match here.split_once('=') {
+        Some((k, _)) if !here.starts_with('[') => k.trim().trim_matches('"').to_string(),
+        _ => String::new(),
+    };
+    match (header.is_empty(), key.is_empty()) {
+        (true, true) => None,
+        (true, false) => Some(key),
+        (false, true) => Some(header),
+        (false, false) => Some(format!("{header}.{key}")),
+    }
+}

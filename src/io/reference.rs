@@ -1,0 +1,466 @@
+//! The case key reference: one table of every key a case file accepts (dotted path, type,
+//! default, allowed range, one-line doc), rendered as Markdown by `lhmm-mpi --keys`.
+//!
+//! This table is also the schema the loader checks a case against before deserialising it
+//! (unknown keys, wrong types, unknown names), so the messages a user gets and the
+//! documentation cannot disagree. `tests/case_reference.rs` checks that the table lists
+//! exactly the keys `Case` accepts, that the defaults match the serde defaults, that the
+//! docs match the doc comments in `case.rs`, and that `docs/case-reference.md` is the
+//! current rendering.
+
+use std::fmt::Write as _;
+
+/// The TOML type a key takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KeyType {
+    /// A number (TOML integer or float), stored as `f64`.
+    Float,
+    /// A non-negative TOML integer.
+    UInt,
+    /// `true` or `false`.
+    Bool,
+    /// A string naming one of a fixed set of choices.
+    Choice(&'static [&'static str]),
+    /// An array of non-negative integers.
+    UIntArray,
+    /// An array of arrays of numbers (a D x D matrix, row by row).
+    Matrix,
+}
+
+impl KeyType {
+    /// How the type is written in the reference.
+    pub fn name(&self) -> &'static str {
+        match self {
+            KeyType::Float => "float",
+            KeyType::UInt => "integer",
+            KeyType::Bool => "bool",
+            KeyType::Choice(_) => "string",
+            KeyType::UIntArray => "array of integers",
+            KeyType::Matrix => "D x D array of floats",
+        }
+    }
+}
+
+/// One key of the case file.
+#[derive(Debug, Clone, Copy)]
+pub struct KeyDoc {
+    /// Dotted path; entries of an array of tables are written `flow.segments[].duration`.
+    pub path: &'static str,
+    /// Its TOML type.
+    pub ty: KeyType,
+    /// The default as TOML text; `None` if the key is required or optional without default
+    /// (see `required`).
+    pub default: Option<&'static str>,
+    /// Whether the key must be given.
+    pub required: bool,
+    /// Allowed values, as a user reads them.
+    pub allowed: &'static str,
+    /// What the key means (the doc comment of the field in `case.rs`).
+    pub doc: &'static str,
+}
+
+/// A table (section) of the case file.
+#[derive(Debug, Clone, Copy)]
+pub struct SectionDoc {
+    /// Dotted path of the table; `flow.segments[]` is an array of tables.
+    pub path: &'static str,
+    /// Whether the table must be present.
+    pub required: bool,
+    /// Whether it is an array of tables (`[[flow.segments]]`).
+    pub array: bool,
+    /// What the table holds (the doc comment of the field in `case.rs`).
+    pub doc: &'static str,
+}
+
+/// Every table of the case file, in the order the reference shows them.
+pub const SECTIONS: &[SectionDoc] = &[
+    SectionDoc {
+        path: "box",
+        required: true,
+        array: false,
+        doc: "The periodic box and its initial lattice.",
+    },
+    SectionDoc {
+        path: "sdpd",
+        required: false,
+        array: false,
+        doc: "The SDPD medium.",
+    },
+    SectionDoc {
+        path: "time",
+        required: true,
+        array: false,
+        doc: "Time stepping and run length.",
+    },
+    SectionDoc {
+        path: "flow",
+        required: false,
+        array: false,
+        doc: "Imposed velocity gradient (scene `shear`).",
+    },
+    SectionDoc {
+        path: "flow.segments[]",
+        required: false,
+        array: true,
+        doc: "A piecewise-constant gradient: each segment holds for `duration`; the last one \
+              holds until the end of the run.",
+    },
+    SectionDoc {
+        path: "output",
+        required: false,
+        array: false,
+        doc: "What to write and how often.",
+    },
+    SectionDoc {
+        path: "run",
+        required: false,
+        array: false,
+        doc: "Replicas and MPI distribution.",
+    },
+];
+
+/// Scene names accepted by `scene`.
+pub const SCENES: &[&str] = &["equilibrium", "shear"];
+/// Kernel names accepted by `sdpd.kernel`.
+pub const KERNELS: &[&str] = &["lucy", "wendland_c2"];
+
+const fn key(
+    path: &'static str,
+    ty: KeyType,
+    default: Option<&'static str>,
+    allowed: &'static str,
+    doc: &'static str,
+) -> KeyDoc {
+    KeyDoc {
+        path,
+        ty,
+        default,
+        required: false,
+        allowed,
+        doc,
+    }
+}
+
+const fn required(
+    path: &'static str,
+    ty: KeyType,
+    allowed: &'static str,
+    doc: &'static str,
+) -> KeyDoc {
+    KeyDoc {
+        path,
+        ty,
+        default: None,
+        required: true,
+        allowed,
+        doc,
+    }
+}
+
+use KeyType::*;
+
+/// Every key of the case file, grouped by table in the order of [`SECTIONS`] (top-level
+/// keys first).
+pub const KEYS: &[KeyDoc] = &[
+    required(
+        "scene",
+        Choice(SCENES),
+        "`equilibrium`, `shear`",
+        "Which scene to run: `equilibrium` or `shear`.",
+    ),
+    key(
+        "dim",
+        UInt,
+        Some("3"),
+        "2 or 3",
+        "Spatial dimension D: 2 or 3.",
+    ),
+    key(
+        "seed",
+        UInt,
+        Some("12345"),
+        "any integer >= 0",
+        "Master seed of every random stream in the run (each replica derives its own stream).",
+    ),
+    // [box]
+    required(
+        "box.cells",
+        UIntArray,
+        "D entries, each >= 1; cells[k] x spacing >= 2 h",
+        "Lattice cells along each axis (D entries). Particle count N = product.",
+    ),
+    key(
+        "box.spacing",
+        Float,
+        Some("1.0"),
+        "> 0",
+        "Lattice spacing [length]. Number density n = spacing^-D.",
+    ),
+    // [sdpd]
+    key(
+        "sdpd.kernel",
+        Choice(KERNELS),
+        Some("\"lucy\""),
+        "`lucy`, `wendland_c2`",
+        "Kernel shape.",
+    ),
+    key(
+        "sdpd.h",
+        Float,
+        Some("3.0"),
+        "> 0",
+        "Kernel support radius h = cutoff [length].",
+    ),
+    key(
+        "sdpd.mass",
+        Float,
+        Some("1.0"),
+        "> 0",
+        "Particle mass m [mass].",
+    ),
+    key(
+        "sdpd.eta",
+        Float,
+        Some("1.0"),
+        "> 0",
+        "Shear viscosity eta [mass length^(2-D) / time].",
+    ),
+    key(
+        "sdpd.zeta",
+        Float,
+        Some("0.0"),
+        ">= 0",
+        "Bulk viscosity zeta [same units as eta].",
+    ),
+    key(
+        "sdpd.kbt",
+        Float,
+        Some("1.0"),
+        ">= 0",
+        "Thermal energy kBT [energy]; 0 switches the thermal noise off.",
+    ),
+    key(
+        "sdpd.c",
+        Float,
+        Some("10.0"),
+        "> 0",
+        "Artificial sound speed c of the Tait equation [length/time].",
+    ),
+    key(
+        "sdpd.rho0",
+        Float,
+        None,
+        "> 0",
+        "Reference mass density rho0 [mass/length^D]; default: mass x lattice number density.",
+    ),
+    key(
+        "sdpd.p_background",
+        Float,
+        Some("0.0"),
+        "finite",
+        "Background pressure p_b added to the Tait pressure [pressure].",
+    ),
+    // [time]
+    key(
+        "time.dt",
+        Float,
+        None,
+        "> 0, at most the stability limits unless `allow_dt_above_limit`",
+        "Time step [time]. Absent: the code picks `dt_factor` x the smallest stability limit.",
+    ),
+    key(
+        "time.dt_factor",
+        Float,
+        Some("1.0"),
+        "(0, 1]",
+        "Safety factor on the automatic time step, in (0, 1].",
+    ),
+    key(
+        "time.allow_dt_above_limit",
+        Bool,
+        Some("false"),
+        "`true`, `false`",
+        "Accept a `dt` above a stability limit (at your own risk).",
+    ),
+    key(
+        "time.steps",
+        UInt,
+        None,
+        ">= 1; exactly one of `steps`, `t_end`",
+        "Number of steps.",
+    ),
+    key(
+        "time.t_end",
+        Float,
+        None,
+        "> 0; exactly one of `steps`, `t_end`",
+        "Simulated end time [time] (steps = ceil(t_end/dt)).",
+    ),
+    key(
+        "time.t_average_from",
+        Float,
+        Some("0.0"),
+        ">= 0 and < run length",
+        "Simulated time discarded before averages start [time].",
+    ),
+    // [flow]
+    key(
+        "flow.shear_rate",
+        Float,
+        None,
+        "finite; at most one of `shear_rate`, `gradient`, `segments`",
+        "Convenience for simple shear: L_xy = shear_rate [1/time], flow along x, gradient along y.",
+    ),
+    key(
+        "flow.gradient",
+        Matrix,
+        None,
+        "D x D, finite, traceless",
+        "A constant full D x D gradient, row by row [1/time].",
+    ),
+    // [[flow.segments]]
+    required(
+        "flow.segments[].duration",
+        Float,
+        "> 0",
+        "How long this gradient holds [time].",
+    ),
+    required(
+        "flow.segments[].gradient",
+        Matrix,
+        "D x D, finite, traceless",
+        "Full D x D gradient, row by row [1/time].",
+    ),
+    // [output]
+    key(
+        "output.thermo_every",
+        UInt,
+        Some("10"),
+        ">= 1",
+        "Write a `thermo.csv` row every this many steps.",
+    ),
+    key(
+        "output.stress_every",
+        UInt,
+        Some("10"),
+        ">= 1",
+        "Write a `stress.csv` row every this many steps (each row is the mean over the rows' span).",
+    ),
+    key(
+        "output.progress_seconds",
+        Float,
+        Some("10.0"),
+        "> 0",
+        "Log progress (with ETA) at most every this many wall-clock seconds.",
+    ),
+    // [run]
+    key(
+        "run.replicas",
+        UInt,
+        Some("1"),
+        "1 to 10000",
+        "Independent replicas of the box (own random streams), spread over the ranks.",
+    ),
+];
+
+/// The key with this dotted path (array entries written `flow.segments[].duration`).
+pub fn find_key(path: &str) -> Option<&'static KeyDoc> {
+    KEYS.iter().find(|k| k.path == path)
+}
+
+/// The table with this dotted path.
+pub fn find_section(path: &str) -> Option<&'static SectionDoc> {
+    SECTIONS.iter().find(|s| s.path == path)
+}
+
+/// The dotted path of the table holding `path` (`""` for top-level keys).
+pub fn parent(path: &str) -> &str {
+    path.rfind('.').map_or("", |i| &path[..i])
+}
+
+/// The last component of a dotted path.
+pub fn leaf(path: &str) -> &str {
+    path.rfind('.').map_or(path, |i| &path[i + 1..])
+}
+
+/// The names allowed directly inside the table `section` (`""` = top level): its keys and
+/// its sub-tables, in reference order.
+pub fn allowed_in(section: &str) -> Vec<&'static str> {
+    let keys = KEYS.iter().map(|k| k.path);
+    let tables = SECTIONS.iter().map(|s| s.path);
+    let mut names: Vec<&'static str> = Vec::new();
+    for p in keys.chain(tables) {
+        if parent(p) == section {
+            let name = leaf(p).trim_end_matches("[]");
+            if !names.contains(&name) {
+                names.push(name);
+            }
+        }
+    }
+    names
+}
+
+/// Markdown for a table cell: pipes escaped.
+fn cell(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
+fn header(section: &str, array: bool) -> String {
+    if array {
+        format!("[[{}]]", section.trim_end_matches("[]"))
+    } else {
+        format!("[{section}]")
+    }
+}
+
+fn render_keys(out: &mut String, section: &str) {
+    out.push_str("| key | type | default | allowed | meaning |\n");
+    out.push_str("|---|---|---|---|---|\n");
+    for k in KEYS.iter().filter(|k| parent(k.path) == section) {
+        let default = match (k.default, k.required) {
+            (Some(d), _) => format!("`{d}`"),
+            (None, true) => "required".to_string(),
+            (None, false) => "absent".to_string(),
+        };
+        let _ = writeln!(
+            out,
+            "| `{}` | {} | {} | {} | {} |",
+            k.path,
+            k.ty.name(),
+            cell(&default),
+            cell(k.allowed),
+            cell(k.doc)
+        );
+    }
+}
+
+/// The key reference as Markdown. `docs/case-reference.md` is exactly this text
+/// (regenerate with `lhmm-mpi --keys > docs/case-reference.md`).
+pub fn markdown() -> String {
+    let mut out = String::new();
+    out.push_str("# Case file reference\n\n");
+    out.push_str(
+        "<!-- Generated by `lhmm-mpi --keys > docs/case-reference.md` from \
+         src/io/reference.rs; do not edit by hand. -->\n\n",
+    );
+    out.push_str(
+        "A case is one TOML file. Unknown keys, wrong types and out-of-range values are \
+         errors that name the key (exit code 2). Any key can be overridden on the command \
+         line with `--set key.path=value` (the value is read as TOML; a bare word is a \
+         string). \"absent\" means the key is optional and has no default value; its \
+         meaning says what happens then.\n\n",
+    );
+    out.push_str("## Top level\n\n");
+    render_keys(&mut out, "");
+    for s in SECTIONS {
+        let _ = write!(
+            out,
+            "\n## `{}`{}\n\n{}\n\n",
+            header(s.path, s.array),
+            if s.required { " (required)" } else { "" },
+            s.doc
+        );
+        render_keys(&mut out, s.path);
+    }
+    out
+}
