@@ -1,0 +1,269 @@
+//! The key reference (`src/io/reference.rs`) cannot drift from the case structs
+//! (`src/io/case.rs`) or from `docs/case-reference.md`.
+
+use lhmm::io::case::*;
+use lhmm::io::reference::{self, KEYS, SECTIONS};
+use std::collections::BTreeSet;
+use toml::{Table, Value};
+
+const REGENERATE: &str =
+    "regenerate with: cargo run --release --bin lhmm-mpi -- --keys > docs/case-reference.md \
+                          (i.e. `lhmm-mpi --keys > docs/case-reference.md`)";
+
+/// A case with every optional key set and one flow segment.
+fn full_case() -> Case {
+    Case {
+        scene: SceneKind::Shear,
+        dim: 2,
+        seed: 7,
+        box_: BoxSpec {
+            cells: vec![8, 8],
+            spacing: 1.0,
+        },
+        sdpd: SdpdSpec {
+            kernel: KernelKind::WendlandC2,
+            h: 3.0,
+            mass: 1.0,
+            eta: 2.0,
+            zeta: 0.5,
+            kbt: 1.0,
+            c: 10.0,
+            rho0: Some(1.0),
+            p_background: 0.1,
+        },
+        time: TimeSpec {
+            dt: Some(0.01),
+            dt_factor: 0.5,
+            allow_dt_above_limit: true,
+            steps: Some(10),
+            t_end: Some(1.0),
+            t_average_from: 0.0,
+        },
+        flow: FlowSpec {
+            shear_rate: Some(0.1),
+            gradient: Some(vec![vec![0.0, 0.1], vec![0.0, 0.0]]),
+            segments: vec![FlowSegment {
+                duration: 1.0,
+                gradient: vec![vec![0.0, 0.1], vec![0.0, 0.0]],
+            }],
+        },
+        output: OutputSpec {
+            thermo_every: 1,
+            stress_every: 1,
+            progress_seconds: 1.0,
+        },
+        run: RunSpec { replicas: 2 },
+    }
+}
+
+/// Dotted paths of the leaf keys of a table; entries of an array of tables are written
+/// `a.b[].c`. Matrices and plain arrays are leaves.
+fn flatten(table: &Table, prefix: &str, out: &mut BTreeSet<String>) {
+    for (k, v) in table {
+        let path = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            Value::Table(t) => flatten(t, &path, out),
+            Value::Array(items) if !items.is_empty() && items.iter().all(Value::is_table) => {
+                for item in items {
+                    if let Value::Table(t) = item {
+                        flatten(t, &format!("{path}[]"), out);
+                    }
+                }
+            }
+            _ => {
+                out.insert(path);
+            }
+        }
+    }
+}
+
+fn leaf_paths(case: &Case) -> BTreeSet<String> {
+    let table = Table::try_from(case).expect("a case serialises to a TOML table");
+    let mut out = BTreeSet::new();
+    flatten(&table, "", &mut out);
+    out
+}
+
+#[test]
+fn committed_doc_is_the_current_rendering() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/case-reference.md");
+    let committed = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {path}: {e}; {REGENERATE}"));
+    let rendered = reference::markdown();
+    assert!(
+        committed == rendered,
+        "docs/case-reference.md is out of date with src/io/reference.rs; {REGENERATE}"
+    );
+}
+
+#[test]
+fn reference_lists_exactly_the_keys_the_struct_accepts() {
+    let from_struct = leaf_paths(&full_case());
+    let from_reference: BTreeSet<String> = KEYS.iter().map(|k| k.path.to_string()).collect();
+    let missing: Vec<_> = from_struct.difference(&from_reference).collect();
+    let extra: Vec<_> = from_reference.difference(&from_struct).collect();
+    assert!(
+        missing.is_empty(),
+        "keys accepted by Case but missing from io/reference.rs KEYS: {missing:?}"
+    );
+    assert!(
+        extra.is_empty(),
+        "keys in io/reference.rs KEYS that Case does not accept: {extra:?}"
+    );
+    // Every key's table is a listed section.
+    for k in KEYS {
+        let parent = reference::parent(k.path);
+        assert!(
+            parent.is_empty() || reference::find_section(parent).is_some(),
+            "key {} lives in table {parent}, which SECTIONS does not list",
+            k.path
+        );
+    }
+}
+
+#[test]
+fn a_fully_populated_case_passes_the_schema_check_and_round_trips() {
+    let case = full_case();
+    let table = Table::try_from(&case).unwrap();
+    lhmm::io::validate::check_table(&table).expect("schema check accepts every key of Case");
+    let back: Case = table.try_into().unwrap();
+    assert_eq!(back, case);
+}
+
+#[test]
+fn reference_defaults_are_the_serde_defaults() {
+    let minimal = "scene = \"equilibrium\"\n[box]\ncells = [8, 8, 8]\n[time]\nsteps = 1\n";
+    let case: Case = toml::from_str(minimal).unwrap();
+    let table = Table::try_from(&case).unwrap();
+    let lookup = |path: &str| -> Option<Value> {
+        let mut v = Value::Table(table.clone());
+        for part in path.split('.') {
+            v = v.get(part)?.clone();
+        }
+        Some(v)
+    };
+    for k in KEYS {
+        if k.required || k.path.contains("[]") || k.path == "time.steps" {
+            continue;
+        }
+        let actual = lookup(k.path).map(|v| v.to_string());
+        let expected = k.default.map(str::to_string);
+        assert_eq!(
+            actual, expected,
+            "default of `{}`: case.rs gives {actual:?}, io/reference.rs says {expected:?}",
+            k.path
+        );
+    }
+}
+
+/// (struct name in case.rs, the table its fields live in).
+const STRUCT_SECTIONS: &[(&str, &str)] = &[
+    ("Case", ""),
+    ("BoxSpec", "box"),
+    ("SdpdSpec", "sdpd"),
+    ("TimeSpec", "time"),
+    ("FlowSpec", "flow"),
+    ("FlowSegment", "flow.segments[]"),
+    ("OutputSpec", "output"),
+    ("RunSpec", "run"),
+];
+
+/// (dotted path, doc comment) of every field of the case structs, read from case.rs.
+fn field_docs() -> Vec<(String, String)> {
+    let src = include_str!("../src/io/case.rs");
+    let mut out = Vec::new();
+    let mut section: Option<&str> = None;
+    let mut doc: Vec<String> = Vec::new();
+    for line in src.lines().map(str::trim) {
+        if let Some(rest) = line.strip_prefix("pub struct ") {
+            let name = rest.split([' ', '{']).next().unwrap_or("");
+            section = STRUCT_SECTIONS
+                .iter()
+                .find(|(s, _)| *s == name)
+                .map(|(_, p)| *p);
+            doc.clear();
+        } else if let Some(text) = line.strip_prefix("///") {
+            doc.push(text.trim().to_string());
+        } else if line.starts_with("#[") {
+        } else if let (Some(sec), Some(rest)) = (section, line.strip_prefix("pub ")) {
+            if let Some((field, _)) = rest.split_once(':') {
+                let field = if field == "box_" { "box" } else { field };
+                let path = if sec.is_empty() {
+                    field.to_string()
+                } else {
+                    format!("{sec}.{field}")
+                };
+                out.push((path, doc.join(" ")));
+            }
+            doc.clear();
+        } else {
+            if line == "}" {
+                section = None;
+            }
+            doc.clear();
+        }
+    }
+    out
+}
+
+#[test]
+fn reference_docs_are_the_doc_comments_of_case_rs() {
+    let fields = field_docs();
+    assert!(
+        fields.len() >= KEYS.len(),
+        "parsed too few fields: {fields:?}"
+    );
+    for (path, doc) in &fields {
+        let listed = reference::find_key(path)
+            .map(|k| k.doc)
+            .or_else(|| reference::find_section(path).map(|s| s.doc))
+            .or_else(|| reference::find_section(&format!("{path}[]")).map(|s| s.doc));
+        let Some(listed) = listed else {
+            panic!("field `{path}` of case.rs is not in io/reference.rs");
+        };
+        assert_eq!(
+            listed, doc,
+            "doc of `{path}` differs between io/reference.rs and case.rs"
+        );
+    }
+    for s in SECTIONS {
+        let field = s.path.trim_end_matches("[]");
+        assert!(
+            fields.iter().any(|(p, _)| p == field),
+            "section {} has no field in case.rs",
+            s.path
+        );
+    }
+}
+
+#[test]
+fn resolved_case_loads_back_to_the_same_case() {
+    let dir = std::env::temp_dir().join(format!("lhmm-case-reference-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("shear.toml");
+    std::fs::write(
+        &path,
+        "scene = \"shear\"\ndim = 2\n[box]\ncells = [8, 8]\n[time]\nsteps = 10\ndt = 0.01\n\
+         [[flow.segments]]\nduration = 0.05\ngradient = [[0, 0.1], [0, 0]]\n",
+    )
+    .unwrap();
+    let sets = vec![
+        "sdpd.eta=2.5".to_string(),
+        "sdpd.kernel=wendland_c2".to_string(),
+    ];
+    let (case, resolved) = lhmm::io::load_case(&path, &sets).unwrap();
+    assert_eq!(case.sdpd.eta, 2.5);
+    assert_eq!(case.sdpd.kernel, KernelKind::WendlandC2);
+    assert!(resolved.contains("eta = 2.5"), "{resolved}");
+    assert!(
+        resolved.contains("dt_factor"),
+        "defaults are filled in: {resolved}"
+    );
+    let again = lhmm::io::case_from_str(&resolved, "resolved").unwrap();
+    assert_eq!(again, case);
+    std::fs::remove_dir_all(&dir).ok();
+}
