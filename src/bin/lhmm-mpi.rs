@@ -40,7 +40,19 @@ fn main() {
 /// Load the case, then check or run it.
 fn run(cli: &Cli, world: &World) -> Result<()> {
     cli.reject_unsupported()?;
-    let (case, resolved_case_toml) = lhmm::io::load_case(cli.case_path()?, &cli.sets)?;
+    let path = cli.case_path()?;
+    let (case, resolved_case_toml) = lhmm::io::load_case(path, &cli.sets)?;
+    if world.rank() == 0 {
+        log::info!(
+            "case {}: scene {:?}, dim {}, {} particles x {} replicas, {} ranks",
+            path.display(),
+            case.scene,
+            case.dim,
+            case.box_.cells.iter().product::<usize>(),
+            case.run.replicas,
+            world.size()
+        );
+    }
     if cli.check {
         let plan = scene::plan(&case)?;
         if world.rank() == 0 {
@@ -53,6 +65,9 @@ fn run(cli: &Cli, world: &World) -> Result<()> {
         out_dir: cli.out_dir()?,
         resolved_case_toml,
     };
+    if world.rank() == 0 {
+        log::info!("output directory {}", opts.out_dir.display());
+    }
     scene::run(&case, &opts, world)
 }
 

@@ -65,7 +65,10 @@ pub fn resolved_toml(case: &Case) -> Result<String> {
 /// path of the line it is on) and the line and column in `origin`.
 fn parse_table(text: &str, origin: &str) -> Result<Table> {
     toml::from_str::<Table>(text).map_err(|e| {
-        let offset = e.span().map_or(0, |s| s.start).min(text.len());
+        let mut offset = e.span().map_or(0, |s| s.start).min(text.len());
+        while !text.is_char_boundary(offset) {
+            offset -= 1;
+        }
         let line = text[..offset].matches('\n').count() + 1;
         let column = text[..offset]
             .rfind('\n')

@@ -74,12 +74,7 @@ pub fn apply_set(table: &mut Table, set: &str) -> Result<()> {
         None => return Err(Error::case(key, "empty key path in `--set`")),
     };
     let mut current = table;
-    let mut walked = String::new();
-    for part in inner {
-        if !walked.is_empty() {
-            walked.push('.');
-        }
-        walked.push_str(part);
+    for (i, part) in inner.iter().enumerate() {
         let entry = current
             .entry(part.to_string())
             .or_insert_with(|| Value::Table(Table::new()));
@@ -89,9 +84,10 @@ pub fn apply_set(table: &mut Table, set: &str) -> Result<()> {
                 return Err(Error::case(
                     key,
                     format!(
-                        "`--set {key}=...`: `{walked}` is a {}, not a table, so it has no key `{}`",
+                        "`--set {key}=...`: `{}` is a {}, not a table, so it has no key `{}`",
+                        parts[..=i].join("."),
                         other.type_str(),
-                        &key[walked.len() + 1..]
+                        parts[i + 1..].join(".")
                     ),
                 ))
             }
