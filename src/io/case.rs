@@ -3,6 +3,12 @@
 //!
 //! Every struct denies unknown fields. Defaults live here; validation lives in
 //! `io::validate`; the key reference is generated in `io::reference`.
+//!
+//! The key reference (`io::reference::KEYS`, rendered by `lhmm-mpi --keys` into
+//! `docs/case-reference.md`) repeats each field's doc comment, default and type; it is also
+//! the schema the loader checks raw TOML against. Adding, renaming or re-documenting a field
+//! here means updating `io/reference.rs` too: `tests/case_reference.rs` fails until both
+//! agree (key set, defaults, doc text).
 
 use serde::{Deserialize, Serialize};
 
