@@ -29,3 +29,30 @@ impl World {
         self.universe.world()
     }
 }
+
+impl World {
+    /// Gather one string per rank on rank 0 (point to point; other ranks get `None`).
+    pub fn gather_strings(&self, local: &str) -> Option<Vec<String>> {
+        use mpi::point_to_point::{Destination, Source};
+        let comm = self.comm();
+        if self.rank() == 0 {
+            let mut all = vec![local.to_string()];
+            for r in 1..self.size() {
+                let (bytes, _status) = comm.process_at_rank(r as i32).receive_vec::<u8>();
+                all.push(String::from_utf8_lossy(&bytes).into_owned());
+            }
+            Some(all)
+        } else {
+            comm.process_at_rank(0).send(local.as_bytes());
+            None
+        }
+    }
+
+    /// Broadcast a status code from rank 0 to every rank.
+    pub fn broadcast_status(&self, status: i32) -> i32 {
+        use mpi::collective::Root;
+        let mut s = status;
+        self.comm().process_at_rank(0).broadcast_into(&mut s);
+        s
+    }
+}

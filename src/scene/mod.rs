@@ -1,10 +1,21 @@
-//! Scene drivers: what a case asks the program to do.
+//! Scene drivers: what a case asks the program to do. A scene is a file here plus one line
+//! in [`run`]'s dispatch.
 
+pub mod periodic;
+pub mod setup;
+
+use crate::io::case::SceneKind;
+use crate::io::output::{prepare_dir, write_json};
 use crate::io::Case;
+use crate::micro::stress::batch_mean_stderr;
 use crate::parallel::World;
-use crate::Result;
+use crate::sdpd::kernel::Kernel;
+use crate::{Error, Result};
+use periodic::ReplicaResult;
+use serde_json::json;
 use std::fmt;
 use std::path::PathBuf;
+use std::time::Instant;
 
 /// Derived quantities of a case, printed by `--check` and logged at start-up.
 #[derive(Debug, Clone)]
@@ -31,12 +42,162 @@ pub struct RunOptions {
     pub resolved_case_toml: String,
 }
 
-/// Validate the physics of a case and compute its derived quantities without running.
-pub fn plan(_case: &Case) -> Result<Plan> {
-    Ok(Plan { lines: vec![] })
+/// Validate the physics of a case (time-step limits included) and compute its derived
+/// quantities without running.
+pub fn plan(case: &Case) -> Result<Plan> {
+    match case.dim {
+        2 => plan_dim::<2>(case),
+        3 => plan_dim::<3>(case),
+        d => Err(Error::case("dim", format!("{d} is not supported; allowed: 2, 3"))),
+    }
 }
 
-/// Run a case on `world`. Rank 0 writes the run-level outputs.
-pub fn run(_case: &Case, _opts: &RunOptions, _world: &World) -> Result<()> {
+fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
+    let s = setup::build::<D>(case, 0)?;
+    let sys = &s.system;
+    let n = sys.particles.len();
+    let pairs = sys.pairs.len();
+    let widths = sys.cell.widths();
+    let (limit, which) = s.limits.min();
+    // Per particle: position, velocity, force (D each), mass, density, pressure; per pair:
+    // two indices, r_ij, r, F; per candidate: two indices and an image (with the skin).
+    let bytes = n * (3 * D + 3) * 8 + pairs * (8 + 8 * D + 16) + pairs * 2 * 10;
+    let mut lines = vec![
+        ("scene".into(), format!("{:?}", case.scene).to_lowercase()),
+        ("dimension".into(), D.to_string()),
+        ("particles per replica".into(), n.to_string()),
+        ("replicas".into(), case.run.replicas.to_string()),
+        ("total particles".into(), (n * case.run.replicas).to_string()),
+        ("box widths".into(), format!("{:?}", widths.as_slice())),
+        ("kernel, support h".into(), format!("{:?}, {}", case.sdpd.kernel, sys.fluid.kernel.support())),
+        ("neighbours per particle".into(), format!("{:.1}", 2.0 * pairs as f64 / n as f64)),
+        ("rho0".into(), format!("{}", sys.fluid.eos.rho0)),
+        ("friction a, b".into(), format!("{:.6}, {:.6}", sys.fluid.friction.a, sys.fluid.friction.b)),
+        ("dt limits".into(), s.limits.to_string()),
+        ("binding limit".into(), format!("{which} {limit:.4e}")),
+        ("dt".into(), format!("{:.6e} ({})", sys.dt(), s.dt_origin)),
+        ("steps".into(), s.steps.to_string()),
+        ("simulated time".into(), format!("{:.4}", s.steps as f64 * sys.dt())),
+        ("memory per replica".into(), format!("{:.1} MB", bytes as f64 / 1e6)),
+    ];
+    if case.scene == SceneKind::Shear {
+        lines.push(("max |L| entry".into(), format!("{:.4e} 1/time", s.schedule.max_rate())));
+        lines.push((
+            "strain over the run".into(),
+            format!("{:.3}", s.schedule.max_rate() * s.steps as f64 * sys.dt()),
+        ));
+    }
+    Ok(Plan { lines })
+}
+
+/// Run a case on `world`: replica r runs on rank r mod size; rank 0 writes the run-level
+/// outputs (`case.toml`, `summary.json`). Every rank returns the same outcome.
+pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
+    let start = Instant::now();
+    prepare_dir(&opts.out_dir)?;
+    if world.rank() == 0 {
+        std::fs::write(opts.out_dir.join("case.toml"), &opts.resolved_case_toml)?;
+        log::info!("plan:\n{}", plan(case)?);
+    }
+    let local: Result<Vec<ReplicaResult>> = (world.rank()..case.run.replicas)
+        .step_by(world.size())
+        .map(|r| match case.dim {
+            2 => periodic::run_replica::<2>(case, r, world.rank(), &opts.out_dir),
+            _ => periodic::run_replica::<3>(case, r, world.rank(), &opts.out_dir),
+        })
+        .collect();
+    let payload = match &local {
+        Ok(v) => serde_json::to_string(&Ok::<_, String>(v)),
+        Err(e) => serde_json::to_string(&Err::<Vec<ReplicaResult>, _>(e.to_string())),
+    }
+    .map_err(|e| Error::Parallel(e.to_string()))?;
+    let gathered = world.gather_strings(&payload);
+    let mut status = 0;
+    if let Some(all) = gathered {
+        match collect(all) {
+            Ok(results) => write_summary(case, opts, world, &results, start.elapsed().as_secs_f64())?,
+            Err(msg) => {
+                log::error!("{msg}");
+                status = local.as_ref().err().map_or(3, Error::exit_code);
+            }
+        }
+    }
+    let status = world.broadcast_status(status);
+    match (local, status) {
+        (Err(e), _) => Err(e),
+        (Ok(_), 0) => Ok(()),
+        (Ok(_), _) => Err(Error::Parallel("another rank stopped the run (see its message)".into())),
+    }
+}
+
+/// Decode the per-rank payloads into replica results in replica order.
+fn collect(all: Vec<String>) -> std::result::Result<Vec<ReplicaResult>, String> {
+    let mut out = Vec::new();
+    for (rank, s) in all.iter().enumerate() {
+        let r: std::result::Result<Vec<ReplicaResult>, String> =
+            serde_json::from_str(s).map_err(|e| format!("rank {rank}: undecodable result: {e}"))?;
+        out.extend(r.map_err(|e| format!("rank {rank}: {e}"))?);
+    }
+    out.sort_by_key(|r| r.replica);
+    Ok(out)
+}
+
+fn write_summary(case: &Case, opts: &RunOptions, world: &World, rs: &[ReplicaResult], wall: f64) -> Result<()> {
+    let particle_steps: f64 = rs.iter().map(|r| (r.steps * r.particles as u64) as f64).sum();
+    let mean_over = |f: &dyn Fn(&ReplicaResult) -> f64| -> (f64, f64) {
+        let v: Vec<f64> = rs.iter().map(f).collect();
+        if v.len() > 1 {
+            batch_mean_stderr(&v, v.len())
+        } else {
+            (v[0], f64::NAN)
+        }
+    };
+    let (t, t_err_between) = mean_over(&|r| r.mean_kinetic_temperature);
+    let t_err = if rs.len() > 1 { t_err_between } else { rs[0].kinetic_temperature_stderr };
+    let kbt = case.sdpd.kbt;
+    let mut fin = json!({
+        "mean_kinetic_temperature": t,
+        "kinetic_temperature_stderr": t_err,
+        "kbt": kbt,
+        "temperature_relative_error": if kbt > 0.0 { (t - kbt) / kbt } else { f64::NAN },
+        "momentum_drift": rs.iter().map(|r| r.momentum_drift).fold(0.0, f64::max),
+        "remaps": rs[0].remaps,
+        "hencky_strain": rs[0].hencky_strain,
+    });
+    if case.scene == SceneKind::Shear {
+        let d = case.dim;
+        let n = d * d;
+        let stress: Vec<f64> = (0..n).map(|k| mean_over(&|r| r.stress[k]).0).collect();
+        let (visc, visc_between) = mean_over(&|r| r.viscosity);
+        let visc_err = if rs.len() > 1 { visc_between } else { rs[0].viscosity_stderr };
+        fin["stress"] = json!(stress);
+        fin["viscosity"] = json!(visc);
+        fin["viscosity_stderr"] = json!(visc_err);
+        fin["eta"] = json!(case.sdpd.eta);
+        fin["viscosity_relative_error"] = json!((visc - case.sdpd.eta) / case.sdpd.eta);
+    }
+    let summary = json!({
+        "scene": format!("{:?}", case.scene).to_lowercase(),
+        "version": env!("CARGO_PKG_VERSION"),
+        "dim": case.dim,
+        "ranks": world.size(),
+        "replicas": rs.len(),
+        "particles_per_replica": rs[0].particles,
+        "steps": rs[0].steps,
+        "dt": rs[0].dt,
+        "simulated_time": rs[0].steps as f64 * rs[0].dt,
+        "wall_seconds": wall,
+        "particle_steps": particle_steps,
+        "particle_steps_per_second": particle_steps / wall,
+        "final": fin,
+        "replica_results": rs,
+    });
+    let path = opts.out_dir.join("summary.json");
+    write_json(&path, &summary)?;
+    log::info!(
+        "done in {wall:.1} s ({:.3e} particle-steps/s); T = {t:.5} (kBT {kbt}); outputs in {}",
+        particle_steps / wall,
+        opts.out_dir.display()
+    );
     Ok(())
 }

@@ -31,12 +31,6 @@ impl<const D: usize> PairList<D> {
     pub fn is_empty(&self) -> bool {
         self.i.is_empty()
     }
-    fn clear(&mut self) {
-        self.i.clear();
-        self.j.clear();
-        self.rij.clear();
-        self.r.clear();
-    }
 }
 
 /// Candidate pairs closer than the list radius (cutoff + skin) at the last build, each with

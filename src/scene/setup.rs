@@ -1,0 +1,137 @@
+//! Turn a validated case into a ready periodic SDPD system: lattice, fluid, random stream,
+//! velocities, the time step (checked against the stability limits) and the imposed flow.
+
+use crate::io::Case;
+use crate::micro::cell::{Cell, Matrix, Vector};
+use crate::sdpd::eos::Tait;
+use crate::sdpd::fluid::Fluid;
+use crate::sdpd::kernel::AnyKernel;
+use crate::sdpd::noise;
+use crate::sdpd::particles::{lattice, Particles};
+use crate::sdpd::system::System;
+use crate::sdpd::timestep::Limits;
+use crate::{Error, Result};
+use rand::RngExt;
+use rand_distr::StandardNormal;
+
+/// A piecewise-constant velocity gradient: (start time, L) in order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Schedule<const D: usize> {
+    pieces: Vec<(f64, Matrix<D>)>,
+}
+
+impl<const D: usize> Schedule<D> {
+    /// The flow a case asks for (zero for scenes without flow).
+    pub fn from_case(case: &Case) -> Self {
+        let f = &case.flow;
+        let to_matrix = |g: &Vec<Vec<f64>>| Matrix::<D>::from_fn(|r, c| g[r][c]);
+        let mut pieces = Vec::new();
+        if case.scene == crate::io::case::SceneKind::Shear {
+            if let Some(rate) = f.shear_rate {
+                let mut l = Matrix::<D>::zeros();
+                l[(0, 1)] = rate;
+                pieces.push((0.0, l));
+            } else if let Some(g) = &f.gradient {
+                pieces.push((0.0, to_matrix(g)));
+            } else {
+                let mut t = 0.0;
+                for s in &f.segments {
+                    pieces.push((t, to_matrix(&s.gradient)));
+                    t += s.duration;
+                }
+            }
+        }
+        if pieces.is_empty() {
+            pieces.push((0.0, Matrix::<D>::zeros()));
+        }
+        Schedule { pieces }
+    }
+
+    /// The gradient in force at time `t`.
+    pub fn at(&self, t: f64) -> Matrix<D> {
+        self.pieces
+            .iter()
+            .rev()
+            .find(|(t0, _)| *t0 <= t + 1e-12)
+            .map_or(self.pieces[0].1, |p| p.1)
+    }
+
+    /// Largest |L| entry over the schedule [1/time].
+    pub fn max_rate(&self) -> f64 {
+        self.pieces.iter().map(|(_, l)| l.abs().max()).fold(0.0, f64::max)
+    }
+}
+
+/// A system ready to run and the quantities derived on the way.
+pub struct Setup<const D: usize> {
+    /// The system, forces evaluated, velocities drawn.
+    pub system: System<D>,
+    /// Steps to run.
+    pub steps: u64,
+    /// Stability limits of the initial state.
+    pub limits: Limits,
+    /// How dt was chosen, for the log.
+    pub dt_origin: String,
+    /// Imposed flow.
+    pub schedule: Schedule<D>,
+}
+
+/// Build replica `replica` of the case's periodic box. Every replica has the same dt (the
+/// limits are taken from the lattice at rest) and its own random stream.
+pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
+    let cells: [usize; D] = std::array::from_fn(|k| case.box_.cells[k]);
+    let spacing = case.box_.spacing;
+    let sd = &case.sdpd;
+    let density = spacing.powi(-(D as i32));
+    let rho0 = sd.rho0.unwrap_or(sd.mass * density);
+    let kernel = AnyKernel::new(sd.kernel, D, sd.h);
+    let eos = Tait { c: sd.c, rho0, p_background: sd.p_background };
+    let fluid = Fluid::new(D, kernel, eos, sd.eta, sd.zeta, sd.kbt);
+    let cell = Cell::orthorhombic(std::array::from_fn(|k| cells[k] as f64 * spacing));
+    let particles = Particles::new(lattice::<D>(&cells, spacing), sd.mass);
+    let rng = noise::stream(case.seed, replica);
+
+    let mut system = System::new(particles, cell, fluid, rng, 1.0)?;
+    let limits = system.limits()?;
+    let (limit, which) = limits.min();
+    let t = &case.time;
+    let (dt, dt_origin) = match t.dt {
+        Some(dt) if dt > limit && !t.allow_dt_above_limit => {
+            return Err(Error::case(
+                "time.dt",
+                format!(
+                    "dt = {dt} is above the {which} stability limit {limit:.4e} (limits: {limits}); \
+                     lower it, remove it to let the code choose, or set \
+                     time.allow_dt_above_limit = true"
+                ),
+            ))
+        }
+        Some(dt) if dt > limit => (dt, format!("given, ABOVE the {which} limit {limit:.4e} (allowed by the case)")),
+        Some(dt) => (dt, format!("given ({:.1}% of the {which} limit)", 100.0 * dt / limit)),
+        None => (t.dt_factor * limit, format!("{} x the {which} limit", t.dt_factor)),
+    };
+    system.set_dt(dt);
+    let steps = match (t.steps, t.t_end) {
+        (Some(n), _) => n,
+        (None, Some(t_end)) => (t_end / dt).ceil() as u64,
+        (None, None) => return Err(Error::case("time", "give time.steps or time.t_end")),
+    };
+    let schedule = Schedule::from_case(case);
+    system.set_gradient(schedule.at(0.0));
+
+    // Maxwell–Boltzmann peculiar velocities with zero total momentum.
+    if sd.kbt > 0.0 {
+        let p = &mut system.particles;
+        for (u, m) in p.vel.iter_mut().zip(&p.mass) {
+            let s = (sd.kbt / m).sqrt();
+            *u = Vector::<D>::from_fn(|_, _| s * system.rng.sample::<f64, _>(StandardNormal));
+        }
+        let total_mass: f64 = p.mass.iter().sum();
+        let drift = p.momentum() / total_mass;
+        for u in p.vel.iter_mut() {
+            *u -= drift;
+        }
+    }
+    system.compute_forces(true, true)?;
+    Ok(Setup { system, steps, limits, dt_origin, schedule })
+}
