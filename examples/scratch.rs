@@ -13,7 +13,7 @@ fn run<const D: usize>(n: usize, dt: f64, steps: usize, kind: KernelKind, zeta: 
     let pm = p.momentum() / p.len() as f64;
     for u in p.vel.iter_mut() { *u -= pm; }
     let cell = Cell::orthorhombic([n as f64; D]);
-    let fluid = Fluid::new(D, AnyKernel::new(kind, D, 3.0), Tait { c: 10.0, rho0: 1.0, p_background: 0.0 }, 1.0, zeta, 1.0);
+    let eta: f64 = std::env::var("ETA").map(|x| x.parse().unwrap()).unwrap_or(1.0); let fluid = Fluid::new(D, AnyKernel::new(kind, D, 3.0), Tait { c: 10.0, rho0: 1.0, p_background: 0.0 }, eta, zeta, 1.0);
     let mut s = System::new(p, cell, fluid, rng, dt).unwrap();
     let lim = s.limits().unwrap();
     let t0 = std::time::Instant::now();

@@ -1,5 +1,7 @@
 //! Irving–Kirkwood stress of a periodic box: sigma = -(1/V) [sum_i m_i u_i (x) u_i +
-//! sum_{i<j} r_ij (x) f_ij], tension positive, u the velocity relative to the imposed flow.
+//! sum_{i<j} f_ij (x) r_ij], tension positive, u the velocity relative to the imposed flow.
+//! sigma_ab is the a-component of the force per area across a plane of normal b (traction
+//! t = sigma . n); for simple shear v_x = gamma_dot y the shear stress is sigma_xy.
 //! The contributions are kept apart for diagnostics.
 
 use crate::micro::cell::Matrix;

@@ -48,7 +48,7 @@ pub struct ReplicaResult {
     /// Mean kinetic / pressure / viscous / noise contributions (row-major).
     #[serde(deserialize_with = "crate::io::output::nan_parts")]
     pub stress_parts: [Vec<f64>; 4],
-    /// Effective viscosity dev(sigma):S / (2 S:S), S = sym(L) (NaN without flow).
+    /// Effective viscosity dev(sigma):L / (2 S:S), S = sym(L) (NaN without flow).
     #[serde(deserialize_with = "crate::io::output::nan_f64")]
     pub viscosity: f64,
     /// Standard error of the viscosity.
@@ -211,13 +211,14 @@ pub fn run_replica<const D: usize>(case: &Case, replica: usize, rank: usize, out
     })
 }
 
-/// dev(sigma):S / (2 S:S) with S = sym(L): sxy/gamma_dot in simple shear, the shear
-/// viscosity of a Newtonian fluid in any incompressible flow. NaN when L = 0.
+/// dev(sigma):L / (2 S:S) with S = sym(L): sigma_xy/gamma_dot in simple shear,
+/// (sigma_xx - sigma_yy)/(4 eps) in planar extension — the shear viscosity of a Newtonian
+/// fluid in any incompressible flow. NaN when L = 0.
 pub fn effective_viscosity<const D: usize>(sigma: &Matrix<D>, grad: &Matrix<D>) -> f64 {
     let s = (grad + grad.transpose()) * 0.5;
     let ss = s.component_mul(&s).sum();
     if ss == 0.0 {
         return f64::NAN;
     }
-    deviatoric(sigma).component_mul(&s).sum() / (2.0 * ss)
+    deviatoric(sigma).component_mul(grad).sum() / (2.0 * ss)
 }

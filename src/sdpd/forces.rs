@@ -8,7 +8,10 @@ use super::noise::Stream;
 use super::particles::Particles;
 use crate::micro::cell::{Matrix, Vector};
 
-/// Pair virial sum_{i<j} r_ij (x) f_ij by force family [energy].
+/// Pair virial sum_{i<j} f_ij (x) r_ij by force family [energy]: element (a, b) is
+/// f_a r_b, so the stress -(1/V) W has the force component first and the plane normal
+/// second (traction t = sigma . n), the convention of the macro momentum equation
+/// (pi . r_ij). The Español–Revenga friction is not central, so W is not symmetric.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairVirial<const D: usize> {
     /// Pressure (conservative) part.
@@ -93,10 +96,10 @@ pub fn pair_forces<const D: usize>(
         p.force[i] += total;
         p.force[j] -= total;
         if let Some(v) = virial.as_deref_mut() {
-            v.pressure += rij * fp.transpose();
-            v.viscous += rij * fv.transpose();
+            v.pressure += fp * rij.transpose();
+            v.viscous += fv * rij.transpose();
             if let Some(fr) = fr {
-                v.noise += rij * fr.transpose();
+                v.noise += fr * rij.transpose();
             }
         }
     }

@@ -10,10 +10,10 @@ use std::fmt;
 pub const CFL_FACTOR: f64 = 0.125;
 /// Viscous-diffusion factor on h^2 rho / eta.
 pub const VISCOUS_FACTOR: f64 = 0.03125;
-/// Factor on 1/gamma_max, gamma_i = sum_j (a+b) F_ij / (m_i d_i d_j): the explicit friction
-/// (and the fluctuation–dissipation balance it carries) is accurate to ~1% in temperature
-/// for gamma dt up to about this value.
-pub const FRICTION_FACTOR: f64 = 0.05;
+/// Factor on 1/gamma_max, gamma_i = sum_j (a+b) F_ij / (m_i d_i d_j): the explicit
+/// friction relaxation rate. Measured (Lucy, h = 3, c = 10, kBT = 1): the kinetic
+/// temperature stays within 0.3% of kBT up to gamma dt = 0.9 in 2D and 0.6 in 3D.
+pub const FRICTION_FACTOR: f64 = 0.5;
 /// Factor on sqrt(h/|a|max).
 pub const FORCE_FACTOR: f64 = 0.25;
 

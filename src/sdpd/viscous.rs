@@ -1,7 +1,14 @@
 //! Español–Revenga viscous friction: -[a v_ij + b (v_ij . e_ij) e_ij] F_ij / (d_i d_j).
+//!
+//! For a smooth velocity field the pair sum tends to (a/2) lap v + b/(2(D+2)) (lap v +
+//! 2 grad div v) per unit volume (using int F r r dV = I and the isotropic fourth moment of
+//! e). Matching the Newtonian eta lap v + (zeta + eta (D-2)/D) grad div v gives
+//! a = (D+2) eta / D - zeta and b = (D+2) (zeta + eta (D-2)/D).
+//! In 3D this is Español & Revenga's b = 5 (zeta + eta/3). The paper's D-general
+//! b = (D+2)(zeta + eta/D) agrees in 3D only: in 2D it gives a shear viscosity of 1.25 eta
+//! (the viscosity test catches it); here the 2D b is 4 zeta.
 
-/// Friction coefficients from the shear and bulk viscosities in D dimensions:
-/// a = (D+2) eta / D - zeta, b = (D+2) (zeta + eta / D).
+/// Friction coefficients of the Español–Revenga pair friction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Friction {
     /// Coefficient of the relative velocity [viscosity].
@@ -16,7 +23,91 @@ impl Friction {
         let d = dim as f64;
         Friction {
             a: (d + 2.0) * eta / d - zeta,
-            b: (d + 2.0) * (zeta + eta / d),
+            b: (d + 2.0) * (zeta + eta * (d - 2.0) / d),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::case::KernelKind;
+    use crate::sdpd::kernel::{AnyKernel, Kernel};
+    use std::f64::consts::PI;
+
+    /// Continuum friction stress of the affine field v = L r at unit number density:
+    /// sigma = (1/2) int F [a L r (x) r + b (e.L e) r^2 e (x) e] dV, by quadrature over
+    /// angles and radius. Shear must give eta, planar extension 2 eta per unit strain rate
+    /// difference, and a dilation zeta.
+    fn continuum_stress(dim: usize, fr: &Friction, l: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
+        let k = AnyKernel::new(KernelKind::Lucy, dim, 2.0);
+        let nr = 400;
+        let na = if dim == 2 { 720 } else { 180 };
+        let mut s = [[0.0; 3]; 3];
+        for ir in 0..nr {
+            let r = (ir as f64 + 0.5) * 2.0 / nr as f64;
+            let f = k.w_f(r).1;
+            let dr = 2.0 / nr as f64;
+            let dirs: Vec<([f64; 3], f64)> = if dim == 2 {
+                (0..na)
+                    .map(|ia| {
+                        let t = (ia as f64 + 0.5) * 2.0 * PI / na as f64;
+                        ([t.cos(), t.sin(), 0.0], r * dr * 2.0 * PI / na as f64)
+                    })
+                    .collect()
+            } else {
+                (0..na)
+                    .flat_map(|it| {
+                        let th = (it as f64 + 0.5) * PI / na as f64;
+                        (0..2 * na).map(move |ip| {
+                            let ph = (ip as f64 + 0.5) * PI / na as f64;
+                            let w = r * r * dr * th.sin() * (PI / na as f64).powi(2);
+                            ([th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos()], w)
+                        })
+                    })
+                    .collect()
+            };
+            for (e, dv) in dirs {
+                let le: Vec<f64> = (0..3).map(|a| (0..3).map(|b| l[a][b] * e[b]).sum()).collect();
+                let ele: f64 = (0..3).map(|a| e[a] * le[a]).sum();
+                for a in 0..dim {
+                    for b in 0..dim {
+                        s[a][b] += 0.5 * f * r * r * (fr.a * le[a] * e[b] + fr.b * ele * e[a] * e[b]) * dv;
+                    }
+                }
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn continuum_shear_stress_is_eta_in_2d_and_3d() {
+        for dim in [2, 3] {
+            for (eta, zeta) in [(1.7, 0.0), (1.7, 0.6)] {
+                let fr = Friction::new(dim, eta, zeta);
+                let mut shear = [[0.0; 3]; 3];
+                shear[0][1] = 1.0;
+                let s = continuum_stress(dim, &fr, shear);
+                assert!((s[0][1] - eta).abs() < 1e-3 * eta, "D={dim}: sigma_xy {}", s[0][1]);
+            }
+        }
+        // The paper's b = (D+2)(zeta + eta/D) would give 1.25 eta in 2D.
+        let paper = Friction { a: 2.0, b: 2.0 };
+        let mut shear = [[0.0; 3]; 3];
+        shear[0][1] = 1.0;
+        assert!((continuum_stress(2, &paper, shear)[0][1] - 1.25).abs() < 2e-3);
+    }
+
+    #[test]
+    fn force_coefficients_match_navier_stokes() {
+        // The pair friction acting on a smooth field is (a/2 + b/(2(D+2))) lap v +
+        // b/(D+2) grad div v; Navier–Stokes needs eta and zeta + eta (D-2)/D.
+        for dim in [2usize, 3] {
+            let (eta, zeta) = (0.8, 0.3);
+            let fr = Friction::new(dim, eta, zeta);
+            let d = dim as f64;
+            assert!((fr.a / 2.0 + fr.b / (2.0 * (d + 2.0)) - eta).abs() < 1e-14);
+            assert!((fr.b / (d + 2.0) - (zeta + eta * (d - 2.0) / d)).abs() < 1e-14);
         }
     }
 }
