@@ -320,7 +320,6 @@ fn no_case_file_argument() {
 }
 
 #[test]
-#[ignore = "needs scene::plan dt limits"]
 fn dt_above_stability_limit() {
     let out = run_case(&base_with("dt = 0.01", "dt = 10.0"), &[]);
     assert_rejected(&out, &["time.dt"]);

@@ -80,8 +80,12 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
 
 /// Create the output directory (idempotent; every rank may call it).
 pub fn prepare_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| Error::Io(format!("cannot create output directory `{}`: {e}", dir.display())))
+    std::fs::create_dir_all(dir).map_err(|e| {
+        Error::Io(format!(
+            "cannot create output directory `{}`: {e}",
+            dir.display()
+        ))
+    })
 }
 
 /// File name of a per-replica table: `thermo.csv` for replica 0, `thermo-r3.csv` for 3.
@@ -100,14 +104,18 @@ pub fn nan_f64<'de, De: serde::Deserializer<'de>>(d: De) -> std::result::Result<
 }
 
 /// [`nan_f64`] for a vector.
-pub fn nan_vec<'de, De: serde::Deserializer<'de>>(d: De) -> std::result::Result<Vec<f64>, De::Error> {
+pub fn nan_vec<'de, De: serde::Deserializer<'de>>(
+    d: De,
+) -> std::result::Result<Vec<f64>, De::Error> {
     use serde::Deserialize;
     let v = Vec::<Option<f64>>::deserialize(d)?;
     Ok(v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
 }
 
 /// [`nan_f64`] for four vectors.
-pub fn nan_parts<'de, De: serde::Deserializer<'de>>(d: De) -> std::result::Result<[Vec<f64>; 4], De::Error> {
+pub fn nan_parts<'de, De: serde::Deserializer<'de>>(
+    d: De,
+) -> std::result::Result<[Vec<f64>; 4], De::Error> {
     use serde::Deserialize;
     let v = <[Vec<Option<f64>>; 4]>::deserialize(d)?;
     Ok(v.map(|p| p.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()))

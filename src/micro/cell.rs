@@ -224,7 +224,10 @@ mod tests {
             }
         };
         // The width 10 e^-t drops below 6 just after t = ln(10/6) = 0.5108.
-        assert!((t - (10.0f64 / 6.0).ln()).abs() <= 0.01 + 1e-9, "stopped at {t}");
+        assert!(
+            (t - (10.0f64 / 6.0).ln()).abs() <= 0.01 + 1e-9,
+            "stopped at {t}"
+        );
         let msg = err.to_string();
         assert!(msg.contains("Hencky strain 0.52"), "{msg}");
     }

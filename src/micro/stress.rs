@@ -24,7 +24,12 @@ impl<const D: usize> StressParts<D> {
     /// All contributions zero.
     pub fn zero() -> Self {
         let z = Matrix::<D>::zeros();
-        StressParts { kinetic: z, pressure: z, viscous: z, noise: z }
+        StressParts {
+            kinetic: z,
+            pressure: z,
+            viscous: z,
+            noise: z,
+        }
     }
 
     /// Stress from the kinetic tensor sum m u (x) u, the pair virial and the volume.
@@ -65,7 +70,10 @@ pub struct StressMean<const D: usize> {
 
 impl<const D: usize> Default for StressMean<D> {
     fn default() -> Self {
-        StressMean { sum: StressParts::zero(), n: 0 }
+        StressMean {
+            sum: StressParts::zero(),
+            n: 0,
+        }
     }
 }
 

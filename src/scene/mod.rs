@@ -48,7 +48,10 @@ pub fn plan(case: &Case) -> Result<Plan> {
     match case.dim {
         2 => plan_dim::<2>(case),
         3 => plan_dim::<3>(case),
-        d => Err(Error::case("dim", format!("{d} is not supported; allowed: 2, 3"))),
+        d => Err(Error::case(
+            "dim",
+            format!("{d} is not supported; allowed: 2, 3"),
+        )),
     }
 }
 
@@ -67,21 +70,42 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
         ("dimension".into(), D.to_string()),
         ("particles per replica".into(), n.to_string()),
         ("replicas".into(), case.run.replicas.to_string()),
-        ("total particles".into(), (n * case.run.replicas).to_string()),
+        (
+            "total particles".into(),
+            (n * case.run.replicas).to_string(),
+        ),
         ("box widths".into(), format!("{:?}", widths.as_slice())),
-        ("kernel, support h".into(), format!("{:?}, {}", case.sdpd.kernel, sys.fluid.kernel.support())),
-        ("neighbours per particle".into(), format!("{:.1}", 2.0 * pairs as f64 / n as f64)),
+        (
+            "kernel, support h".into(),
+            format!("{:?}, {}", case.sdpd.kernel, sys.fluid.kernel.support()),
+        ),
+        (
+            "neighbours per particle".into(),
+            format!("{:.1}", 2.0 * pairs as f64 / n as f64),
+        ),
         ("rho0".into(), format!("{}", sys.fluid.eos.rho0)),
-        ("friction a, b".into(), format!("{:.6}, {:.6}", sys.fluid.friction.a, sys.fluid.friction.b)),
+        (
+            "friction a, b".into(),
+            format!("{:.6}, {:.6}", sys.fluid.friction.a, sys.fluid.friction.b),
+        ),
         ("dt limits".into(), s.limits.to_string()),
         ("binding limit".into(), format!("{which} {limit:.4e}")),
         ("dt".into(), format!("{:.6e} ({})", sys.dt(), s.dt_origin)),
         ("steps".into(), s.steps.to_string()),
-        ("simulated time".into(), format!("{:.4}", s.steps as f64 * sys.dt())),
-        ("memory per replica".into(), format!("{:.1} MB", bytes as f64 / 1e6)),
+        (
+            "simulated time".into(),
+            format!("{:.4}", s.steps as f64 * sys.dt()),
+        ),
+        (
+            "memory per replica".into(),
+            format!("{:.1} MB", bytes as f64 / 1e6),
+        ),
     ];
     if case.scene == SceneKind::Shear {
-        lines.push(("max |L| entry".into(), format!("{:.4e} 1/time", s.schedule.max_rate())));
+        lines.push((
+            "max |L| entry".into(),
+            format!("{:.4e} 1/time", s.schedule.max_rate()),
+        ));
         lines.push((
             "strain over the run".into(),
             format!("{:.3}", s.schedule.max_rate() * s.steps as f64 * sys.dt()),
@@ -115,7 +139,9 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
     let mut status = 0;
     if let Some(all) = gathered {
         match collect(all) {
-            Ok(results) => write_summary(case, opts, world, &results, start.elapsed().as_secs_f64())?,
+            Ok(results) => {
+                write_summary(case, opts, world, &results, start.elapsed().as_secs_f64())?
+            }
             Err(msg) => {
                 log::error!("{msg}");
                 status = local.as_ref().err().map_or(3, Error::exit_code);
@@ -126,7 +152,9 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
     match (local, status) {
         (Err(e), _) => Err(e),
         (Ok(_), 0) => Ok(()),
-        (Ok(_), _) => Err(Error::Parallel("another rank stopped the run (see its message)".into())),
+        (Ok(_), _) => Err(Error::Parallel(
+            "another rank stopped the run (see its message)".into(),
+        )),
     }
 }
 
@@ -142,8 +170,17 @@ fn collect(all: Vec<String>) -> std::result::Result<Vec<ReplicaResult>, String> 
     Ok(out)
 }
 
-fn write_summary(case: &Case, opts: &RunOptions, world: &World, rs: &[ReplicaResult], wall: f64) -> Result<()> {
-    let particle_steps: f64 = rs.iter().map(|r| (r.steps * r.particles as u64) as f64).sum();
+fn write_summary(
+    case: &Case,
+    opts: &RunOptions,
+    world: &World,
+    rs: &[ReplicaResult],
+    wall: f64,
+) -> Result<()> {
+    let particle_steps: f64 = rs
+        .iter()
+        .map(|r| (r.steps * r.particles as u64) as f64)
+        .sum();
     let mean_over = |f: &dyn Fn(&ReplicaResult) -> f64| -> (f64, f64) {
         let v: Vec<f64> = rs.iter().map(f).collect();
         if v.len() > 1 {
@@ -153,7 +190,11 @@ fn write_summary(case: &Case, opts: &RunOptions, world: &World, rs: &[ReplicaRes
         }
     };
     let (t, t_err_between) = mean_over(&|r| r.mean_kinetic_temperature);
-    let t_err = if rs.len() > 1 { t_err_between } else { rs[0].kinetic_temperature_stderr };
+    let t_err = if rs.len() > 1 {
+        t_err_between
+    } else {
+        rs[0].kinetic_temperature_stderr
+    };
     let kbt = case.sdpd.kbt;
     let mut fin = json!({
         "mean_kinetic_temperature": t,
@@ -169,7 +210,11 @@ fn write_summary(case: &Case, opts: &RunOptions, world: &World, rs: &[ReplicaRes
         let n = d * d;
         let stress: Vec<f64> = (0..n).map(|k| mean_over(&|r| r.stress[k]).0).collect();
         let (visc, visc_between) = mean_over(&|r| r.viscosity);
-        let visc_err = if rs.len() > 1 { visc_between } else { rs[0].viscosity_stderr };
+        let visc_err = if rs.len() > 1 {
+            visc_between
+        } else {
+            rs[0].viscosity_stderr
+        };
         fin["stress"] = json!(stress);
         fin["viscosity"] = json!(visc);
         fin["viscosity_stderr"] = json!(visc_err);

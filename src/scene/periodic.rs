@@ -107,14 +107,30 @@ impl Progress {
 }
 
 /// Run one replica of a periodic-box scene, writing its tables into `out`.
-pub fn run_replica<const D: usize>(case: &Case, replica: usize, rank: usize, out: &Path) -> Result<ReplicaResult> {
+pub fn run_replica<const D: usize>(
+    case: &Case,
+    replica: usize,
+    rank: usize,
+    out: &Path,
+) -> Result<ReplicaResult> {
     let start = Instant::now();
-    let Setup { mut system, steps, schedule, .. } = setup::build::<D>(case, replica as u64)?;
+    let Setup {
+        mut system,
+        steps,
+        schedule,
+        ..
+    } = setup::build::<D>(case, replica as u64)?;
     let flow = case.scene == SceneKind::Shear;
     let o = &case.output;
     let mut thermo = Csv::create(
         &out.join(replica_file("thermo", replica)),
-        &["step", "time", "kinetic_temperature", "pressure", "momentum"],
+        &[
+            "step",
+            "time",
+            "kinetic_temperature",
+            "pressure",
+            "momentum",
+        ],
     )?;
     let cols = stress_columns::<D>();
     let mut stress_csv = if flow {
@@ -124,7 +140,12 @@ pub fn run_replica<const D: usize>(case: &Case, replica: usize, rank: usize, out
     } else {
         None
     };
-    let mut progress = Progress { start, last: start, every: o.progress_seconds, total: steps };
+    let mut progress = Progress {
+        start,
+        last: start,
+        every: o.progress_seconds,
+        total: steps,
+    };
 
     let p0 = system.particles.momentum();
     let mut momentum_drift: f64 = 0.0;
@@ -142,14 +163,20 @@ pub fn run_replica<const D: usize>(case: &Case, replica: usize, rank: usize, out
         system.step(want_stress)?;
         let p = &system.particles;
         let scale: f64 = p.vel.iter().zip(&p.mass).map(|(u, m)| m * u.norm()).sum();
-        momentum_drift = momentum_drift.max((p.momentum() - p0).norm() / scale.max(f64::MIN_POSITIVE));
+        momentum_drift =
+            momentum_drift.max((p.momentum() - p0).norm() / scale.max(f64::MIN_POSITIVE));
         let temp = p.kinetic_temperature();
         let averaging = system.time >= case.time.t_average_from - 1e-12;
         if averaging {
             temps.push(temp);
         }
-        let sample = want_stress
-            .then(|| StressParts::new(&system.kinetic_tensor(), &system.virial, system.cell.volume()));
+        let sample = want_stress.then(|| {
+            StressParts::new(
+                &system.kinetic_tensor(),
+                &system.virial,
+                system.cell.volume(),
+            )
+        });
         if let Some(s) = &sample {
             if flow {
                 row_mean.push(s);
@@ -201,8 +228,17 @@ pub fn run_replica<const D: usize>(case: &Case, replica: usize, rank: usize, out
         momentum_drift,
         stress: flat(&mean.total()),
         stress_stderr,
-        stress_parts: [flat(&mean.kinetic), flat(&mean.pressure), flat(&mean.viscous), flat(&mean.noise)],
-        viscosity: if flow { effective_viscosity(&mean.total(), system.gradient()) } else { f64::NAN },
+        stress_parts: [
+            flat(&mean.kinetic),
+            flat(&mean.pressure),
+            flat(&mean.viscous),
+            flat(&mean.noise),
+        ],
+        viscosity: if flow {
+            effective_viscosity(&mean.total(), system.gradient())
+        } else {
+            f64::NAN
+        },
         viscosity_stderr: visc_err,
         remaps: system.cell.remaps(),
         hencky_strain: system.cell.hencky_strain(),

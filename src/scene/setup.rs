@@ -58,7 +58,10 @@ impl<const D: usize> Schedule<D> {
 
     /// Largest |L| entry over the schedule [1/time].
     pub fn max_rate(&self) -> f64 {
-        self.pieces.iter().map(|(_, l)| l.abs().max()).fold(0.0, f64::max)
+        self.pieces
+            .iter()
+            .map(|(_, l)| l.abs().max())
+            .fold(0.0, f64::max)
     }
 }
 
@@ -85,7 +88,11 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
     let density = spacing.powi(-(D as i32));
     let rho0 = sd.rho0.unwrap_or(sd.mass * density);
     let kernel = AnyKernel::new(sd.kernel, D, sd.h);
-    let eos = Tait { c: sd.c, rho0, p_background: sd.p_background };
+    let eos = Tait {
+        c: sd.c,
+        rho0,
+        p_background: sd.p_background,
+    };
     let fluid = Fluid::new(D, kernel, eos, sd.eta, sd.zeta, sd.kbt);
     let cell = Cell::orthorhombic(std::array::from_fn(|k| cells[k] as f64 * spacing));
     let particles = Particles::new(lattice::<D>(&cells, spacing), sd.mass);
@@ -96,19 +103,26 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
     let (limit, which) = limits.min();
     let t = &case.time;
     let (dt, dt_origin) = match t.dt {
-        Some(dt) if dt > limit && !t.allow_dt_above_limit => {
-            return Err(Error::case(
-                "time.dt",
-                format!(
-                    "dt = {dt} is above the {which} stability limit {limit:.4e} (limits: {limits}); \
+        Some(dt) if dt > limit && !t.allow_dt_above_limit => return Err(Error::case(
+            "time.dt",
+            format!(
+                "dt = {dt} is above the {which} stability limit {limit:.4e} (limits: {limits}); \
                      lower it, remove it to let the code choose, or set \
                      time.allow_dt_above_limit = true"
-                ),
-            ))
-        }
-        Some(dt) if dt > limit => (dt, format!("given, ABOVE the {which} limit {limit:.4e} (allowed by the case)")),
-        Some(dt) => (dt, format!("given ({:.1}% of the {which} limit)", 100.0 * dt / limit)),
-        None => (t.dt_factor * limit, format!("{} x the {which} limit", t.dt_factor)),
+            ),
+        )),
+        Some(dt) if dt > limit => (
+            dt,
+            format!("given, ABOVE the {which} limit {limit:.4e} (allowed by the case)"),
+        ),
+        Some(dt) => (
+            dt,
+            format!("given ({:.1}% of the {which} limit)", 100.0 * dt / limit),
+        ),
+        None => (
+            t.dt_factor * limit,
+            format!("{} x the {which} limit", t.dt_factor),
+        ),
     };
     system.set_dt(dt);
     let steps = match (t.steps, t.t_end) {
@@ -133,5 +147,11 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
         }
     }
     system.compute_forces(true, true)?;
-    Ok(Setup { system, steps, limits, dt_origin, schedule })
+    Ok(Setup {
+        system,
+        steps,
+        limits,
+        dt_origin,
+        schedule,
+    })
 }

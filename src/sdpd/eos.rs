@@ -27,7 +27,11 @@ mod tests {
     use super::*;
     #[test]
     fn sound_speed_is_c_at_rest_density() {
-        let t = Tait { c: 10.0, rho0: 2.0, p_background: 0.5 };
+        let t = Tait {
+            c: 10.0,
+            rho0: 2.0,
+            p_background: 0.5,
+        };
         assert_eq!(t.pressure(2.0), 0.5);
         let e = 1e-6;
         let dpdrho = (t.pressure(2.0 + e) - t.pressure(2.0 - e)) / (2.0 * e);

@@ -74,7 +74,11 @@ pub fn pair_forces<const D: usize>(
         let rij = pairs.rij[k];
         let r = pairs.r[k];
         let f = kernel_f[k];
-        let e = if r > 0.0 { rij / r } else { Vector::<D>::zeros() };
+        let e = if r > 0.0 {
+            rij / r
+        } else {
+            Vector::<D>::zeros()
+        };
         let (di, dj) = (p.density[i], p.density[j]);
 
         let fp = rij * ((p.pressure[i] / (di * di) + p.pressure[j] / (dj * dj)) * f);

@@ -32,7 +32,11 @@ impl Lucy {
             3 => 105.0 / (16.0 * PI * h * h * h),
             _ => panic!("kernel dimension must be 2 or 3"),
         };
-        Lucy { h, inv_h: 1.0 / h, c }
+        Lucy {
+            h,
+            inv_h: 1.0 / h,
+            c,
+        }
     }
 }
 
@@ -69,7 +73,11 @@ impl WendlandC2 {
             3 => 21.0 / (2.0 * PI * h * h * h),
             _ => panic!("kernel dimension must be 2 or 3"),
         };
-        WendlandC2 { h, inv_h: 1.0 / h, c }
+        WendlandC2 {
+            h,
+            inv_h: 1.0 / h,
+            c,
+        }
     }
 }
 
@@ -137,7 +145,11 @@ mod tests {
         (0..n)
             .map(|i| {
                 let r = (i as f64 + 0.5) * dr;
-                let shell = if dim == 2 { 2.0 * PI * r } else { 4.0 * PI * r * r };
+                let shell = if dim == 2 {
+                    2.0 * PI * r
+                } else {
+                    4.0 * PI * r * r
+                };
                 k.w_f(r).0 * shell * dr
             })
             .sum()
@@ -195,7 +207,11 @@ mod tests {
                 let m: f64 = (0..n)
                     .map(|i| {
                         let r = (i as f64 + 0.5) * dr;
-                        let shell = if dim == 2 { 2.0 * PI * r } else { 4.0 * PI * r * r };
+                        let shell = if dim == 2 {
+                            2.0 * PI * r
+                        } else {
+                            4.0 * PI * r * r
+                        };
                         k.w_f(r).1 * r * r * shell * dr
                     })
                     .sum::<f64>()

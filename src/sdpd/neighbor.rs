@@ -181,7 +181,8 @@ impl<const D: usize> CellList<D> {
             fill[b as usize] += 1;
         }
         self.sorted.clear();
-        self.sorted.extend(self.order.iter().map(|&p| pos[p as usize]));
+        self.sorted
+            .extend(self.order.iter().map(|&p| pos[p as usize]));
 
         let rc2 = rc * rc;
         let h = cell.matrix();
@@ -285,7 +286,12 @@ impl<const D: usize> VerletList<D> {
             return true;
         }
         let stretch = (self.deform - Matrix::<D>::identity()).norm();
-        let delta = self.disp.iter().map(|d| d.norm_squared()).fold(0.0, f64::max).sqrt();
+        let delta = self
+            .disp
+            .iter()
+            .map(|d| d.norm_squared())
+            .fold(0.0, f64::max)
+            .sqrt();
         (1.0 - stretch) * (rc + self.skin) - 2.0 * delta < rc
     }
 
@@ -404,7 +410,12 @@ mod tests {
         for reach in [1, 2] {
             check::<2>(Matrix::<2>::new(10.0, 0.0, 0.0, 7.0), 3.0, 300, reach);
             check::<2>(Matrix::<2>::new(10.0, 4.9, 0.0, 6.1), 3.0, 300, reach);
-            check::<3>(Matrix::<3>::new(9.0, 2.0, -1.0, 0.0, 7.0, 3.0, 0.0, 0.0, 6.5), 3.0, 400, reach);
+            check::<3>(
+                Matrix::<3>::new(9.0, 2.0, -1.0, 0.0, 7.0, 3.0, 0.0, 0.0, 6.5),
+                3.0,
+                400,
+                reach,
+            );
         }
     }
 }

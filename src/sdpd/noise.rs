@@ -78,3 +78,48 @@ impl ThermalNoise {
         g * transverse + e * ((longitudinal - transverse) * gl)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fluctuation–dissipation at the pair level: Cov(f dt) = 2 kBT dt w (a I + b e e^T).
+    fn check<const D: usize>() {
+        let fr = Friction::new(D, 1.3, 0.4);
+        let kbt = 0.7;
+        let noise = ThermalNoise::new(D, kbt, &fr);
+        let e = Vector::<D>::from_fn(|k, _| (k + 1) as f64).normalize();
+        let (w, dt) = (0.8, 0.01f64);
+        let mut rng = stream(3, 9);
+        let n = 400_000;
+        let mut cov = crate::micro::cell::Matrix::<D>::zeros();
+        for _ in 0..n {
+            let f = noise.pair_force(w, 1.0 / dt.sqrt(), &e, &mut rng) * dt;
+            cov += f * f.transpose();
+        }
+        cov /= n as f64;
+        let expect = (crate::micro::cell::Matrix::<D>::identity() * fr.a
+            + e * e.transpose() * fr.b)
+            * (2.0 * kbt * dt * w);
+        let err = (cov - expect).abs().max() / expect.abs().max();
+        assert!(
+            err < 0.01,
+            "D={D}: relative covariance error {err}\n{cov}\n{expect}"
+        );
+    }
+
+    #[test]
+    fn pair_noise_satisfies_fluctuation_dissipation() {
+        check::<2>();
+        check::<3>();
+    }
+
+    #[test]
+    fn streams_are_reproducible_and_distinct() {
+        use rand::Rng;
+        let a: Vec<u64> = (0..4).map(|_| stream(5, 1).next_u64()).collect();
+        assert!(a.windows(2).all(|w| w[0] == w[1]));
+        assert_ne!(stream(5, 1).next_u64(), stream(5, 2).next_u64());
+        assert_ne!(stream(5, 1).next_u64(), stream(6, 1).next_u64());
+    }
+}

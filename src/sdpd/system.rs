@@ -47,7 +47,13 @@ pub struct System<const D: usize> {
 
 impl<const D: usize> System<D> {
     /// A system at rest in the imposed flow `grad` = 0, forces evaluated.
-    pub fn new(particles: Particles<D>, cell: Cell<D>, fluid: Fluid, rng: Stream, dt: f64) -> Result<Self> {
+    pub fn new(
+        particles: Particles<D>,
+        cell: Cell<D>,
+        fluid: Fluid,
+        rng: Stream,
+        dt: f64,
+    ) -> Result<Self> {
         let mut s = System {
             particles,
             cell,
@@ -104,7 +110,13 @@ impl<const D: usize> System<D> {
             .zip(&probe.particles.mass)
             .map(|(f, m)| f.norm() / m)
             .fold(0.0, f64::max);
-        Ok(Limits::of(&self.fluid, &self.particles, &self.pairs, &self.kernel_f, amax))
+        Ok(Limits::of(
+            &self.fluid,
+            &self.particles,
+            &self.pairs,
+            &self.kernel_f,
+            amax,
+        ))
     }
 
     /// One velocity-Verlet step. `want_virial`: keep the pair virial for the stress.
@@ -132,7 +144,8 @@ impl<const D: usize> System<D> {
     /// r <- E (r + dt u) with E = exp(L dt); the cell deforms with the same E.
     fn drift(&mut self, dt: f64) -> Result<()> {
         self.cell.deform(&self.exp_grad);
-        self.cell.check_width(self.fluid.kernel.support(), self.time + dt)?;
+        self.cell
+            .check_width(self.fluid.kernel.support(), self.time + dt)?;
         let e = self.exp_grad;
         let p = &mut self.particles;
         for (r, u) in p.pos.iter_mut().zip(&p.vel) {
@@ -151,8 +164,14 @@ impl<const D: usize> System<D> {
             }
             self.list.rebuild(&self.cell, &self.particles.pos, h);
         }
-        self.list.select(&self.cell, &self.particles.pos, h, &mut self.pairs);
-        density::summation(&self.fluid.kernel, &self.pairs, &mut self.particles.density, &mut self.kernel_f);
+        self.list
+            .select(&self.cell, &self.particles.pos, h, &mut self.pairs);
+        density::summation(
+            &self.fluid.kernel,
+            &self.pairs,
+            &mut self.particles.density,
+            &mut self.kernel_f,
+        );
         self.check_density()?;
         forces::pressures(&self.fluid, &mut self.particles);
         forces::pair_forces(
@@ -205,7 +224,9 @@ impl<const D: usize> System<D> {
         p.vel
             .iter()
             .zip(&p.mass)
-            .fold(Matrix::<D>::zeros(), |acc, (u, m)| acc + u * u.transpose() * *m)
+            .fold(Matrix::<D>::zeros(), |acc, (u, m)| {
+                acc + u * u.transpose() * *m
+            })
     }
 
     /// Neighbour-list builds so far.
@@ -216,5 +237,68 @@ impl<const D: usize> System<D> {
     /// Streaming velocity L r at a position.
     pub fn streaming_velocity(&self, r: &Vector<D>) -> Vector<D> {
         self.grad * r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::case::KernelKind;
+    use crate::sdpd::{eos::Tait, kernel::AnyKernel, noise};
+
+    fn lone_particle<const D: usize>(r0: Vector<D>, l: Matrix<D>, dt: f64) -> System<D> {
+        // A lone particle's density is its self term W(0): use that as rho0.
+        let kernel = AnyKernel::new(KernelKind::Lucy, D, 3.0);
+        let fluid = Fluid::new(
+            D,
+            kernel,
+            Tait {
+                c: 10.0,
+                rho0: kernel.w0(),
+                p_background: 0.0,
+            },
+            1.0,
+            0.0,
+            1.0,
+        );
+        let cell = Cell::orthorhombic([10.0; D]);
+        let mut s = System::new(
+            Particles::new(vec![r0], 1.0),
+            cell,
+            fluid,
+            noise::stream(1, 0),
+            dt,
+        )
+        .unwrap();
+        s.set_gradient(l);
+        s
+    }
+
+    #[test]
+    fn a_particle_moving_with_the_affine_flow_stays_at_rest_in_cell_coordinates() {
+        // Mixed gradient: extension + shear + rotation, traceless.
+        let l = Matrix::<3>::new(0.02, 0.3, 0.0, -0.1, -0.05, 0.05, 0.0, 0.1, 0.03);
+        let r0 = Vector::<3>::new(2.0, 7.0, 4.0);
+        let mut s = lone_particle(r0, l, 0.01);
+        let s0 = s.cell.to_fractional(&s.particles.pos[0]);
+        for _ in 0..100 {
+            s.step(false).unwrap();
+        }
+        assert_eq!(s.cell.remaps(), 0);
+        let s1 = s.cell.to_fractional(&s.particles.pos[0]);
+        assert!(
+            (s1 - s0).norm() < 1e-13,
+            "moved in cell coordinates: {}",
+            (s1 - s0).norm()
+        );
+        // Long enough to remap: still the affine image of r0, modulo the lattice.
+        for _ in 0..2000 {
+            s.step(false).unwrap();
+        }
+        assert!(s.cell.remaps() > 0);
+        let d = s
+            .cell
+            .minimum_image(&(s.particles.pos[0] - s.cell.deformation() * r0));
+        assert!(d.norm() < 1e-10, "left the affine path by {}", d.norm());
     }
 }

@@ -54,7 +54,11 @@ impl Limits {
         Limits {
             cfl: CFL_FACTOR * h / fluid.eos.c,
             viscous: VISCOUS_FACTOR * h * h * fluid.eos.rho0 / fluid.eta,
-            friction: if gmax > 0.0 { FRICTION_FACTOR / gmax } else { f64::INFINITY },
+            friction: if gmax > 0.0 {
+                FRICTION_FACTOR / gmax
+            } else {
+                f64::INFINITY
+            },
             force: if max_accel > 0.0 {
                 FORCE_FACTOR * (h / max_accel).sqrt()
             } else {
@@ -72,7 +76,10 @@ impl Limits {
             (self.force, "force"),
         ]
         .into_iter()
-        .fold((f64::INFINITY, "none"), |a, b| if b.0 < a.0 { b } else { a })
+        .fold(
+            (f64::INFINITY, "none"),
+            |a, b| if b.0 < a.0 { b } else { a },
+        )
     }
 }
 

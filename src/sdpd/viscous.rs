@@ -68,11 +68,14 @@ mod tests {
                     .collect()
             };
             for (e, dv) in dirs {
-                let le: Vec<f64> = (0..3).map(|a| (0..3).map(|b| l[a][b] * e[b]).sum()).collect();
+                let le: Vec<f64> = (0..3)
+                    .map(|a| (0..3).map(|b| l[a][b] * e[b]).sum())
+                    .collect();
                 let ele: f64 = (0..3).map(|a| e[a] * le[a]).sum();
                 for a in 0..dim {
                     for b in 0..dim {
-                        s[a][b] += 0.5 * f * r * r * (fr.a * le[a] * e[b] + fr.b * ele * e[a] * e[b]) * dv;
+                        s[a][b] +=
+                            0.5 * f * r * r * (fr.a * le[a] * e[b] + fr.b * ele * e[a] * e[b]) * dv;
                     }
                 }
             }
@@ -88,7 +91,11 @@ mod tests {
                 let mut shear = [[0.0; 3]; 3];
                 shear[0][1] = 1.0;
                 let s = continuum_stress(dim, &fr, shear);
-                assert!((s[0][1] - eta).abs() < 1e-3 * eta, "D={dim}: sigma_xy {}", s[0][1]);
+                assert!(
+                    (s[0][1] - eta).abs() < 1e-3 * eta,
+                    "D={dim}: sigma_xy {}",
+                    s[0][1]
+                );
             }
         }
         // The paper's b = (D+2)(zeta + eta/D) would give 1.25 eta in 2D.
