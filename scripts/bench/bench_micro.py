@@ -364,7 +364,7 @@ def main():
         done = {key(r) for r in rows}
         old_rows = json.loads((out / "bench.json").read_text()).get("rows", [])
         kept = [r for r in old_rows if key(r) not in done]
-        order = {(n, dt): i for i, (n, _, dts) in enumerate(SYSTEMS) for dt in dts}
+        order = {(n, dt): i for i, (n, dt) in enumerate((n, dt) for n, _, dts in SYSTEMS for dt in dts)}
         rows = sorted(kept + rows, key=lambda r: (order.get((r["system"], r["dt"]), 99), r["code"] != "ours"))
         if kept:
             notes.append(f"{len(kept)} row(s) kept from the earlier bench.json (--merge)")
