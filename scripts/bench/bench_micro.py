@@ -269,7 +269,10 @@ def run_ours(args, sysp, dt, steps, wdir):
 # ----------------------------------------------------------------------------- driver
 
 def fmt(x, spec):
-    return format(x, spec) if isinstance(x, (int, float)) else "-"
+    if isinstance(x, (int, float)):
+        return format(x, spec)
+    width = re.match(r"\d*", spec).group()
+    return "-".rjust(int(width)) if width else "-"
 
 
 def machine_info():
