@@ -52,7 +52,8 @@ fn run<const D: usize>(n: usize, dt: f64, steps: usize, kind: KernelKind, zeta: 
         }
     }
     let el = t0.elapsed().as_secs_f64();
-    let dm: f64 = s.particles.density.iter().sum::<f64>() / s.particles.len() as f64; println!("mean d = {dm:.5}");
+    let dm: f64 = s.particles.density.iter().sum::<f64>() / s.particles.len() as f64;
+    println!("mean d = {dm:.5}");
     println!("D={D} n={n} dt={dt} {kind:?} zeta={zeta}: T={:.4} pairs/particle={:.1} {:.0} p-steps/s | limits {lim} | P={:?}", sum / cnt as f64, s.pairs.len() as f64 / s.particles.len() as f64, (steps * s.particles.len()) as f64 / el, s.particles.momentum().norm());
 }
 

@@ -8,6 +8,10 @@
 //! - [`scene`]: scene drivers (equilibrium, shear);
 //! - [`parallel`]: MPI roles and transport.
 
+// Structure-of-arrays loops index several parallel arrays by one index; an iterator zip of
+// five arrays reads worse than the index.
+#![allow(clippy::needless_range_loop)]
+
 pub mod error;
 pub mod io;
 pub mod linalg;

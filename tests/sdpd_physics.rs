@@ -30,7 +30,7 @@ fn run(text: &str) -> Result<ReplicaResult, Error> {
     r
 }
 
-fn equilibrium(dim: usize, cells: &str, kernel: &str, t_end: f64) -> String {
+fn equilibrium(dim: usize, cells: &str, kernel: &str, length: &str) -> String {
     format!(
         r#"scene = "equilibrium"
 dim = {dim}
@@ -45,8 +45,7 @@ zeta = 0.5
 kbt = 1.0
 c = 10.0
 [time]
-t_end = {t_end}
-t_average_from = 2.0
+{length}
 [output]
 thermo_every = 1000
 "#
@@ -56,8 +55,11 @@ thermo_every = 1000
 #[test]
 fn equipartition_2d_and_3d_both_kernels_at_the_chosen_dt() {
     for kernel in ["lucy", "wendland_c2"] {
-        for (dim, cells, t_end) in [(2, "[40, 40]", 60.0), (3, "[12, 12, 12]", 30.0)] {
-            let r = run(&equilibrium(dim, cells, kernel, t_end)).unwrap();
+        for (dim, cells, length) in [
+            (2, "[40, 40]", "t_end = 60.0\nt_average_from = 2.0"),
+            (3, "[12, 12, 12]", "t_end = 30.0\nt_average_from = 2.0"),
+        ] {
+            let r = run(&equilibrium(dim, cells, kernel, length)).unwrap();
             let t = r.mean_kinetic_temperature;
             eprintln!(
                 "D={dim} {kernel}: dt {:.4}, T = {t:.5} +- {:.5}",
@@ -72,13 +74,19 @@ fn equipartition_2d_and_3d_both_kernels_at_the_chosen_dt() {
 
 #[test]
 fn momentum_is_conserved_to_round_off_with_noise() {
-    let text = equilibrium(3, "[10, 10, 10]", "lucy", 1.0).replace("t_end = 1.0", "steps = 1000");
-    let r = run(&text).unwrap();
+    let r = run(&equilibrium(3, "[10, 10, 10]", "lucy", "steps = 1000")).unwrap();
     eprintln!("momentum drift over 1000 steps: {:.3e}", r.momentum_drift);
     assert!(r.momentum_drift < 1e-12, "drift {}", r.momentum_drift);
     // Same in 2D under shear (the noise and the SLLOD terms conserve it too).
-    let text = shear(2, "[20, 20]", 3.0, 1.0, 0.2, 1.0).replace("t_end = 1", "steps = 1000");
-    let r = run(&text).unwrap();
+    let r = run(&shear(
+        2,
+        "[20, 20]",
+        3.0,
+        1.0,
+        "shear_rate = 0.2",
+        "steps = 1000",
+    ))
+    .unwrap();
     assert!(
         r.momentum_drift < 1e-12,
         "drift under shear {}",
@@ -86,7 +94,7 @@ fn momentum_is_conserved_to_round_off_with_noise() {
     );
 }
 
-fn shear(dim: usize, cells: &str, h: f64, eta: f64, rate: f64, t_end: f64) -> String {
+fn shear(dim: usize, cells: &str, h: f64, eta: f64, flow: &str, length: &str) -> String {
     format!(
         r#"scene = "shear"
 dim = {dim}
@@ -99,10 +107,9 @@ eta = {eta}
 kbt = 1.0
 c = 10.0
 [flow]
-shear_rate = {rate}
+{flow}
 [time]
-t_end = {t_end}
-t_average_from = 5.0
+{length}
 [output]
 thermo_every = 1000
 stress_every = 20
@@ -110,60 +117,111 @@ stress_every = 20
     )
 }
 
+/// Mean shear viscosity sxy/gamma_dot over `replicas` independent replicas, with the
+/// standard error of that mean.
+fn viscosity(text: &str, replicas: usize) -> (f64, f64) {
+    let case = case_from_str(text, "test case").expect("valid test case");
+    let out = out_dir();
+    let v: Vec<f64> = (0..replicas)
+        .map(|k| match case.dim {
+            2 => run_replica::<2>(&case, k, 0, &out),
+            _ => run_replica::<3>(&case, k, 0, &out),
+        })
+        .map(|r| r.unwrap().viscosity)
+        .collect();
+    std::fs::remove_dir_all(&out).ok();
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+/// Shear viscosity within 3% of the input, in a regime where SDPD is Newtonian: kinetic
+/// and structural (Peclet) contributions small against eta, and enough neighbours that the
+/// summation-density bias (mean d above N/V by ~0.2 W(0), entering the friction as
+/// 1/(d_i d_j)) stays near 1%. With h = 3 in 3D that bias alone costs 3% (d = 1.016).
+fn check_viscosity(dim: usize, cells: &str, h: f64, eta: f64, t_end: f64, replicas: usize) {
+    let text = shear(
+        dim,
+        cells,
+        h,
+        eta,
+        "shear_rate = 0.2",
+        &format!("t_end = {t_end}\nt_average_from = 5.0"),
+    );
+    let (m, err) = viscosity(&text, replicas);
+    let rel = m / eta - 1.0;
+    eprintln!(
+        "D={dim} h={h} eta={eta}: {m:.4} +- {err:.4} ({:+.2}%)",
+        100.0 * rel
+    );
+    assert!(err < 0.008 * eta, "too noisy to judge: stderr {err}");
+    assert!(rel.abs() < 0.03, "D={dim} eta={eta}: viscosity {m}");
+}
+
 #[test]
-fn shear_viscosity_matches_input_in_2d_and_3d() {
-    let cases = [
-        (2, "[30, 30]", 4.0, 5.0, 0.2, 100.0),
-        (2, "[30, 30]", 4.0, 10.0, 0.2, 100.0),
-        (3, "[12, 12, 12]", 3.0, 5.0, 0.2, 40.0),
-        (3, "[12, 12, 12]", 3.0, 10.0, 0.2, 40.0),
-    ];
-    for (dim, cells, h, eta, rate, t_end) in cases {
-        let r = run(&shear(dim, cells, h, eta, rate, t_end)).unwrap();
-        let rel = r.viscosity / eta - 1.0;
-        eprintln!(
-            "D={dim} eta={eta}: measured {:.4} +- {:.4} ({:+.2}%), remaps {}",
-            r.viscosity,
-            r.viscosity_stderr,
-            100.0 * rel,
-            r.remaps
-        );
-        assert!(r.viscosity_stderr < 0.01 * eta, "too noisy to judge");
-        assert!(
-            rel.abs() < 0.03,
-            "D={dim} eta={eta}: viscosity {}",
-            r.viscosity
-        );
-    }
+fn shear_viscosity_2d_eta_5() {
+    check_viscosity(2, "[30, 30]", 4.0, 5.0, 100.0, 8);
+}
+
+#[test]
+fn shear_viscosity_2d_eta_10() {
+    check_viscosity(2, "[30, 30]", 4.0, 10.0, 100.0, 8);
+}
+
+#[test]
+fn shear_viscosity_3d_eta_5() {
+    check_viscosity(3, "[12, 12, 12]", 3.5, 5.0, 40.0, 4);
+}
+
+#[test]
+fn shear_viscosity_3d_eta_10() {
+    check_viscosity(3, "[12, 12, 12]", 3.5, 10.0, 40.0, 4);
 }
 
 #[test]
 fn steady_shear_runs_to_strain_50_with_remaps() {
-    let text = shear(2, "[8, 8]", 3.0, 1.0, 1.0, 50.0);
+    let text = shear(2, "[8, 8]", 3.0, 2.0, "shear_rate = 0.5", "t_end = 100.0");
     let r = run(&text).unwrap();
     // The tilt passes half a box length at strains 0.5, 1.5, ..., 49.5.
     assert_eq!(r.remaps, 50);
-    assert!((r.mean_kinetic_temperature - 1.0).abs() < 0.1);
+    // Simple shear to gamma: largest principal stretch l with l - 1/l = gamma.
+    let gamma = 0.5 * r.steps as f64 * r.dt;
+    assert!(gamma >= 50.0);
+    assert!((r.hencky_strain - (gamma / 2.0).asinh()).abs() < 1e-9);
+    assert!(
+        (r.mean_kinetic_temperature - 1.0).abs() < 0.05,
+        "T {}",
+        r.mean_kinetic_temperature
+    );
 }
 
 #[test]
 fn sustained_planar_extension_stops_with_a_clear_error() {
-    let text = shear(2, "[10, 10]", 3.0, 1.0, 0.0, 10.0)
-        .replace("shear_rate = 0", "gradient = [[0.5, 0.0], [0.0, -0.5]]");
+    let text = shear(
+        2,
+        "[10, 10]",
+        3.0,
+        1.0,
+        "gradient = [[0.5, 0.0], [0.0, -0.5]]",
+        "t_end = 10.0\ndt = 0.01",
+    );
     let err = run(&text).unwrap_err();
     let msg = err.to_string();
     eprintln!("{msg}");
     assert!(matches!(err, Error::Numerics(_)));
     assert!(msg.contains("thinner than twice the cutoff"), "{msg}");
-    // The width 10 exp(-0.5 t) reaches 2 h = 6 at Hencky strain ln(10/6) = 0.511.
+    // The width 10 exp(-0.5 t) reaches 2 h = 6 at Hencky strain ln(10/6) = 0.511; the
+    // stop comes within one step (strain 0.005).
     let strain: f64 = msg
         .split("Hencky strain ")
         .nth(1)
         .and_then(|s| s.split_whitespace().next())
         .and_then(|s| s.parse().ok())
         .expect("message names the strain");
+    let expect = (10.0f64 / 6.0).ln();
     assert!(
-        (strain - (10.0f64 / 6.0).ln()).abs() < 0.01,
+        strain >= expect - 1e-4 && strain < expect + 0.0051,
         "strain {strain}"
     );
 }
@@ -171,13 +229,23 @@ fn sustained_planar_extension_stops_with_a_clear_error() {
 #[test]
 fn mixed_gradients_run_in_2d_and_3d() {
     // Shear plus a little extension, within the strain the cell allows.
-    let t2 = shear(2, "[20, 20]", 3.0, 2.0, 0.0, 3.0)
-        .replace("shear_rate = 0", "gradient = [[0.1, 0.3], [-0.2, -0.1]]");
+    let t2 = shear(
+        2,
+        "[20, 20]",
+        3.0,
+        2.0,
+        "gradient = [[0.1, 0.3], [-0.2, -0.1]]",
+        "t_end = 3.0",
+    );
     let r = run(&t2).unwrap();
     assert!((r.mean_kinetic_temperature - 1.0).abs() < 0.05);
-    let t3 = shear(3, "[10, 10, 10]", 3.0, 2.0, 0.0, 3.0).replace(
-        "shear_rate = 0",
+    let t3 = shear(
+        3,
+        "[10, 10, 10]",
+        3.0,
+        2.0,
         "gradient = [[0.05, 0.2, 0.0], [0.0, -0.1, 0.1], [0.1, 0.0, 0.05]]",
+        "t_end = 3.0",
     );
     let r = run(&t3).unwrap();
     assert!((r.mean_kinetic_temperature - 1.0).abs() < 0.05);

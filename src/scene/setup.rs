@@ -103,14 +103,16 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
     let (limit, which) = limits.min();
     let t = &case.time;
     let (dt, dt_origin) = match t.dt {
-        Some(dt) if dt > limit && !t.allow_dt_above_limit => return Err(Error::case(
-            "time.dt",
-            format!(
+        Some(dt) if dt > limit && !t.allow_dt_above_limit => {
+            return Err(Error::case(
+                "time.dt",
+                format!(
                 "dt = {dt} is above the {which} stability limit {limit:.4e} (limits: {limits}); \
                      lower it, remove it to let the code choose, or set \
                      time.allow_dt_above_limit = true"
             ),
-        )),
+            ))
+        }
         Some(dt) if dt > limit => (
             dt,
             format!("given, ABOVE the {which} limit {limit:.4e} (allowed by the case)"),
