@@ -5,14 +5,13 @@ use crate::io::Case;
 use crate::micro::cell::{Cell, Matrix, Vector};
 use crate::sdpd::eos::Tait;
 use crate::sdpd::fluid::Fluid;
+use crate::sdpd::gauss::Ziggurat;
 use crate::sdpd::kernel::AnyKernel;
 use crate::sdpd::noise;
 use crate::sdpd::particles::{lattice, Particles};
 use crate::sdpd::system::System;
 use crate::sdpd::timestep::Limits;
 use crate::{Error, Result};
-use rand::RngExt;
-use rand_distr::StandardNormal;
 
 /// A piecewise-constant velocity gradient: (start time, L) in order.
 #[derive(Debug, Clone, PartialEq)]
@@ -140,7 +139,7 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
         let p = &mut system.particles;
         for (u, m) in p.vel.iter_mut().zip(&p.mass) {
             let s = (sd.kbt / m).sqrt();
-            *u = Vector::<D>::from_fn(|_, _| s * system.rng.sample::<f64, _>(StandardNormal));
+            *u = Vector::<D>::from_fn(|_, _| s * Ziggurat::get().sample(&mut system.rng));
         }
         let total_mass: f64 = p.mass.iter().sum();
         let drift = p.momentum() / total_mass;

@@ -3,6 +3,7 @@
 //! virial for the Irving–Kirkwood stress.
 
 use super::fluid::Fluid;
+use super::gauss::Ziggurat;
 use super::neighbor::PairList;
 use super::noise::Stream;
 use super::particles::Particles;
@@ -69,31 +70,39 @@ pub fn pair_forces<const D: usize>(
     let (a, b) = (fluid.friction.a, fluid.friction.b);
     let inv_sqrt_dt = 1.0 / dt.sqrt();
     let shear_free = grad.iter().all(|&x| x == 0.0);
+    // Per-particle p/d^2 and 1/d, so the pair loop multiplies instead of dividing.
+    let p_d2: Vec<f64> = p
+        .pressure
+        .iter()
+        .zip(&p.density)
+        .map(|(pr, d)| pr / (d * d))
+        .collect();
+    let inv_d: Vec<f64> = p.density.iter().map(|d| 1.0 / d).collect();
+    let gauss = Ziggurat::get();
     for k in 0..pairs.len() {
         let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
         let rij = pairs.rij[k];
         let r = pairs.r[k];
         let f = kernel_f[k];
         let e = if r > 0.0 {
-            rij / r
+            rij * (1.0 / r)
         } else {
             Vector::<D>::zeros()
         };
-        let (di, dj) = (p.density[i], p.density[j]);
 
-        let fp = rij * ((p.pressure[i] / (di * di) + p.pressure[j] / (dj * dj)) * f);
+        let fp = rij * ((p_d2[i] + p_d2[j]) * f);
 
         let mut vij = p.vel[i] - p.vel[j];
         if !shear_free {
             vij += grad * rij;
         }
-        let w = f / (di * dj);
+        let w = f * inv_d[i] * inv_d[j];
         let fv = (vij * a + e * (b * e.dot(&vij))) * (-w);
 
         let mut total = fp + fv;
         let fr = rng
             .as_deref_mut()
-            .map(|g| fluid.noise.pair_force(w, inv_sqrt_dt, &e, g));
+            .map(|g| fluid.noise.pair_force(w, inv_sqrt_dt, &e, gauss, g));
         if let Some(fr) = fr {
             total += fr;
         }

@@ -5,6 +5,7 @@ pub mod density;
 pub mod eos;
 pub mod fluid;
 pub mod forces;
+pub mod gauss;
 pub mod kernel;
 pub mod neighbor;
 pub mod noise;

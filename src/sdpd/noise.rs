@@ -9,10 +9,11 @@
 //! is 6, not 4 (the equipartition test tells them apart).
 
 use crate::micro::cell::Vector;
-use rand::{Rng, RngExt, SeedableRng};
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
+
+use super::gauss::Ziggurat;
 
 use super::viscous::Friction;
 
@@ -39,8 +40,10 @@ pub struct ThermalNoise {
     pub a2: f64,
     /// 2 D kBT (b - a (D-2)/D).
     pub b2: f64,
-    /// A^2 (1 - 1/D) + B^2 / D per unit F/(d_i d_j): the longitudinal variance.
-    pub longitudinal: f64,
+    /// sqrt(A^2/2) per unit F/(d_i d_j): the transverse amplitude.
+    pub transverse_amp: f64,
+    /// sqrt(A^2 (1 - 1/D) + B^2 / D) per unit F/(d_i d_j): the longitudinal amplitude.
+    pub longitudinal_amp: f64,
 }
 
 impl ThermalNoise {
@@ -52,7 +55,8 @@ impl ThermalNoise {
         ThermalNoise {
             a2,
             b2,
-            longitudinal: a2 * (1.0 - 1.0 / d) + b2 / d,
+            transverse_amp: (0.5 * a2).sqrt(),
+            longitudinal_amp: (a2 * (1.0 - 1.0 / d) + b2 / d).sqrt(),
         }
     }
 
@@ -75,12 +79,14 @@ impl ThermalNoise {
         w: f64,
         inv_sqrt_dt: f64,
         e: &Vector<D>,
+        gauss: &Ziggurat,
         rng: &mut R,
     ) -> Vector<D> {
-        let g = Vector::<D>::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal));
+        let g = Vector::<D>::from_fn(|_, _| gauss.sample(rng));
         let gl = g.dot(e);
-        let transverse = (0.5 * self.a2 * w).sqrt() * inv_sqrt_dt;
-        let longitudinal = (self.longitudinal * w).sqrt() * inv_sqrt_dt;
+        let s = w.sqrt() * inv_sqrt_dt;
+        let transverse = self.transverse_amp * s;
+        let longitudinal = self.longitudinal_amp * s;
         g * transverse + e * ((longitudinal - transverse) * gl)
     }
 }
@@ -100,7 +106,7 @@ mod tests {
         let n = 400_000;
         let mut cov = crate::micro::cell::Matrix::<D>::zeros();
         for _ in 0..n {
-            let f = noise.pair_force(w, 1.0 / dt.sqrt(), &e, &mut rng) * dt;
+            let f = noise.pair_force(w, 1.0 / dt.sqrt(), &e, Ziggurat::get(), &mut rng) * dt;
             cov += f * f.transpose();
         }
         cov /= n as f64;
