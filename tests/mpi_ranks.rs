@@ -1,0 +1,93 @@
+//! Results do not depend on the number of ranks: a sheared box with three replicas gives
+//! byte-identical tables and the same final figures on 1, 2 and 3 ranks (each replica owns
+//! its random stream, keyed by the case seed and the replica index).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const CASE: &str = r#"scene = "shear"
+dim = 2
+seed = 99
+[box]
+cells = [12, 12]
+[sdpd]
+h = 3.0
+eta = 2.0
+[flow]
+shear_rate = 0.5
+[time]
+steps = 400
+[output]
+thermo_every = 10
+stress_every = 10
+[run]
+replicas = 3
+"#;
+
+fn run_on(ranks: usize, case: &Path, tag: &str) -> PathBuf {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("mpi_ranks-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let output = Command::new("mpirun")
+        .args(["-n", &ranks.to_string(), "--oversubscribe"])
+        .arg(env!("CARGO_BIN_EXE_lhmm-mpi"))
+        .arg(case)
+        .arg("--out")
+        .arg(&out)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .expect("could not start mpirun (run scripts/setup)");
+    assert!(
+        output.status.success(),
+        "mpirun -n {ranks} failed\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    out
+}
+
+fn final_figures(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["final"].clone()
+}
+
+#[test]
+fn outputs_are_identical_on_1_2_and_3_ranks() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let case = dir.join(format!("mpi_ranks-{}.toml", std::process::id()));
+    std::fs::write(&case, CASE).unwrap();
+    let runs: Vec<PathBuf> = [1, 2, 3]
+        .iter()
+        .map(|&n| run_on(n, &case, &format!("n{n}")))
+        .collect();
+    let files = [
+        "thermo.csv",
+        "thermo-r1.csv",
+        "thermo-r2.csv",
+        "stress.csv",
+        "stress-r1.csv",
+        "stress-r2.csv",
+    ];
+    for f in files {
+        let reference = std::fs::read(runs[0].join(f)).unwrap_or_else(|_| panic!("{f} missing"));
+        assert!(reference.len() > 100, "{f} is nearly empty");
+        for (k, run) in runs.iter().enumerate().skip(1) {
+            let other = std::fs::read(run.join(f)).unwrap();
+            assert!(other == reference, "{f} differs between 1 and {} ranks", k + 1);
+        }
+    }
+    // Replicas differ from each other (their streams are distinct) ...
+    let r0 = std::fs::read(runs[0].join("stress.csv")).unwrap();
+    let r1 = std::fs::read(runs[0].join("stress-r1.csv")).unwrap();
+    assert!(r0 != r1, "replicas 0 and 1 produced the same stress history");
+    // ... and the final figures agree across rank counts.
+    let f1 = final_figures(&runs[0]);
+    for run in &runs[1..] {
+        assert_eq!(final_figures(run), f1);
+    }
+    for r in runs {
+        let _ = std::fs::remove_dir_all(r);
+    }
+    let _ = std::fs::remove_file(case);
+}
