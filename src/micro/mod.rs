@@ -1,4 +1,6 @@
-//! Microscale: the deforming periodic cell and the Irving–Kirkwood stress.
+//! Microscale: the [`model::MicroModel`] seam and its models, the deforming periodic cell
+//! and the Irving–Kirkwood stress.
 
 pub mod cell;
+pub mod model;
 pub mod stress;

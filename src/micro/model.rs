@@ -1,0 +1,79 @@
+//! The seam between the scales: a micro model takes a velocity gradient L' and a time span,
+//! advances its own persistent state, and returns the time-averaged polymeric stress
+//! (deviatoric, tension positive, force component first: traction sigma.n) with its
+//! standard error. Implementations live one per file beside this one and are registered in
+//! [`crate::micro::build`].
+
+use crate::micro::cell::Matrix;
+use crate::Result;
+
+/// Averaged polymeric stress over one span.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StressAverage<const D: usize> {
+    /// Time average of the deviatoric polymeric stress over the span [stress].
+    pub mean: Matrix<D>,
+    /// Standard error of each component of `mean` (batch means over the span's samples;
+    /// zero for deterministic models).
+    pub stderr: Matrix<D>,
+    /// Number of samples averaged.
+    pub samples: usize,
+    /// Named contributions to `mean` (e.g. kinetic, pair, bond) for diagnostics; they sum to
+    /// `mean`. Empty when the model has a single contribution.
+    pub parts: Vec<(&'static str, Matrix<D>)>,
+}
+
+/// The complete state of a model as plain named arrays, for checkpoints: restoring it and
+/// continuing must give bit-identical results to not stopping.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ModelState {
+    /// Model name (must match the model restoring it).
+    pub model: String,
+    /// Named f64 arrays.
+    pub reals: Vec<(String, Vec<f64>)>,
+    /// Named u64 arrays (counters, indices, RNG words).
+    pub words: Vec<(String, Vec<u64>)>,
+}
+
+impl ModelState {
+    /// The f64 array called `name`.
+    pub fn real(&self, name: &str) -> Result<&[f64]> {
+        self.reals
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+            .ok_or_else(|| crate::Error::Io(format!("model state `{}` lacks `{name}`", self.model)))
+    }
+    /// The u64 array called `name`.
+    pub fn word(&self, name: &str) -> Result<&[u64]> {
+        self.words
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+            .ok_or_else(|| crate::Error::Io(format!("model state `{}` lacks `{name}`", self.model)))
+    }
+}
+
+/// A persistent micro simulation (or closed-form surrogate) attached to one macro particle.
+pub trait MicroModel<const D: usize>: Send {
+    /// Registered name (`none`, `oldroyd_b`, `dumbbell`, `network`).
+    fn name(&self) -> &'static str;
+
+    /// Advance by `span` [micro time] under the velocity gradient `grad` (L_ab = dv_a/dx_b,
+    /// traceless, micro units, constant over the span) and return the averaged stress.
+    fn advance(&mut self, grad: &Matrix<D>, span: f64) -> Result<StressAverage<D>>;
+
+    /// Micro time simulated so far.
+    fn time(&self) -> f64;
+
+    /// Work done so far in particle-steps (dumbbell-steps for ensembles, 0 for closed forms).
+    fn cost(&self) -> u64;
+
+    /// The model's internal time step (infinite for closed forms).
+    fn dt(&self) -> f64;
+
+    /// Save the complete state.
+    fn save(&self) -> ModelState;
+
+    /// Restore a state saved by the same model and parameters.
+    fn restore(&mut self, state: &ModelState) -> Result<()>;
+}
