@@ -33,6 +33,22 @@ pub fn stream(seed: u64, id: u64) -> Stream {
     Xoshiro256PlusPlus::from_seed(state)
 }
 
+/// The four 64-bit words of a stream's state, for checkpoints.
+pub fn stream_state(rng: &Stream) -> [u64; 4] {
+    let v = serde_json::to_value(rng).expect("xoshiro state serialises");
+    let words = v["s"].as_array().expect("xoshiro state is {s: [u64; 4]}");
+    std::array::from_fn(|k| words[k].as_u64().expect("u64 word"))
+}
+
+/// A stream continuing exactly from saved state words.
+pub fn stream_from_state(words: [u64; 4]) -> Stream {
+    let mut seed = [0u8; 32];
+    for (k, w) in words.iter().enumerate() {
+        seed[8 * k..8 * k + 8].copy_from_slice(&w.to_le_bytes());
+    }
+    Xoshiro256PlusPlus::from_seed(seed)
+}
+
 /// Squared noise amplitudes per unit F_ij/(d_i d_j): A^2 and B^2 coefficients.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThermalNoise {
@@ -124,6 +140,19 @@ mod tests {
     fn pair_noise_satisfies_fluctuation_dissipation() {
         check::<2>();
         check::<3>();
+    }
+
+    #[test]
+    fn stream_state_round_trips() {
+        use rand::Rng;
+        let mut a = stream(8, 3);
+        for _ in 0..5 {
+            a.next_u64();
+        }
+        let mut b = stream_from_state(stream_state(&a));
+        for _ in 0..100 {
+            assert_eq!(a.next_u64(), b.next_u64());
+        }
     }
 
     #[test]
