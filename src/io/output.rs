@@ -111,12 +111,3 @@ pub fn nan_vec<'de, De: serde::Deserializer<'de>>(
     let v = Vec::<Option<f64>>::deserialize(d)?;
     Ok(v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
 }
-
-/// [`nan_f64`] for four vectors.
-pub fn nan_parts<'de, De: serde::Deserializer<'de>>(
-    d: De,
-) -> std::result::Result<[Vec<f64>; 4], De::Error> {
-    use serde::Deserialize;
-    let v = <[Vec<Option<f64>>; 4]>::deserialize(d)?;
-    Ok(v.map(|p| p.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()))
-}

@@ -18,6 +18,8 @@ pub struct StressParts<const D: usize> {
     pub viscous: Matrix<D>,
     /// Thermal noise.
     pub noise: Matrix<D>,
+    /// Bonds.
+    pub bond: Matrix<D>,
 }
 
 impl<const D: usize> StressParts<D> {
@@ -29,6 +31,7 @@ impl<const D: usize> StressParts<D> {
             pressure: z,
             viscous: z,
             noise: z,
+            bond: z,
         }
     }
 
@@ -40,12 +43,13 @@ impl<const D: usize> StressParts<D> {
             pressure: virial.pressure * s,
             viscous: virial.viscous * s,
             noise: virial.noise * s,
+            bond: virial.bond * s,
         }
     }
 
     /// Total stress.
     pub fn total(&self) -> Matrix<D> {
-        self.kinetic + self.pressure + self.viscous + self.noise
+        self.kinetic + self.pressure + self.viscous + self.noise + self.bond
     }
 
     fn add(&mut self, o: &Self, w: f64) {
@@ -53,6 +57,7 @@ impl<const D: usize> StressParts<D> {
         self.pressure += o.pressure * w;
         self.viscous += o.viscous * w;
         self.noise += o.noise * w;
+        self.bond += o.bond * w;
     }
 }
 

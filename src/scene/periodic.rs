@@ -45,9 +45,8 @@ pub struct ReplicaResult {
     /// Standard error of each stress component.
     #[serde(deserialize_with = "crate::io::output::nan_vec")]
     pub stress_stderr: Vec<f64>,
-    /// Mean kinetic / pressure / viscous / noise contributions (row-major).
-    #[serde(deserialize_with = "crate::io::output::nan_parts")]
-    pub stress_parts: [Vec<f64>; 4],
+    /// Mean contributions to the stress (row-major).
+    pub stress_parts: PartsFlat,
     /// Effective viscosity dev(sigma):L / (2 S:S), S = sym(L) (NaN without flow).
     #[serde(deserialize_with = "crate::io::output::nan_f64")]
     pub viscosity: f64,
@@ -64,6 +63,26 @@ pub struct ReplicaResult {
     /// Time step.
     #[serde(deserialize_with = "crate::io::output::nan_f64")]
     pub dt: f64,
+}
+
+/// Stress contributions, each row-major D x D.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PartsFlat {
+    /// Kinetic.
+    #[serde(deserialize_with = "crate::io::output::nan_vec")]
+    pub kinetic: Vec<f64>,
+    /// Pressure forces.
+    #[serde(deserialize_with = "crate::io::output::nan_vec")]
+    pub pressure: Vec<f64>,
+    /// Friction.
+    #[serde(deserialize_with = "crate::io::output::nan_vec")]
+    pub viscous: Vec<f64>,
+    /// Thermal noise.
+    #[serde(deserialize_with = "crate::io::output::nan_vec")]
+    pub noise: Vec<f64>,
+    /// Bonds.
+    #[serde(deserialize_with = "crate::io::output::nan_vec")]
+    pub bond: Vec<f64>,
 }
 
 fn flat<const D: usize>(m: &Matrix<D>) -> Vec<f64> {
@@ -228,12 +247,13 @@ pub fn run_replica<const D: usize>(
         momentum_drift,
         stress: flat(&mean.total()),
         stress_stderr,
-        stress_parts: [
-            flat(&mean.kinetic),
-            flat(&mean.pressure),
-            flat(&mean.viscous),
-            flat(&mean.noise),
-        ],
+        stress_parts: PartsFlat {
+            kinetic: flat(&mean.kinetic),
+            pressure: flat(&mean.pressure),
+            viscous: flat(&mean.viscous),
+            noise: flat(&mean.noise),
+            bond: flat(&mean.bond),
+        },
         viscosity: if flow {
             effective_viscosity(&mean.total(), system.gradient())
         } else {

@@ -21,6 +21,8 @@ pub struct PairVirial<const D: usize> {
     pub viscous: Matrix<D>,
     /// Thermal-noise part.
     pub noise: Matrix<D>,
+    /// Bond part (Morse bonds; zero without bonds).
+    pub bond: Matrix<D>,
 }
 
 impl<const D: usize> Default for PairVirial<D> {
@@ -29,6 +31,7 @@ impl<const D: usize> Default for PairVirial<D> {
             pressure: Matrix::<D>::zeros(),
             viscous: Matrix::<D>::zeros(),
             noise: Matrix::<D>::zeros(),
+            bond: Matrix::<D>::zeros(),
         }
     }
 }
@@ -36,7 +39,7 @@ impl<const D: usize> Default for PairVirial<D> {
 impl<const D: usize> PairVirial<D> {
     /// Sum of the families.
     pub fn total(&self) -> Matrix<D> {
-        self.pressure + self.viscous + self.noise
+        self.pressure + self.viscous + self.noise + self.bond
     }
 }
 

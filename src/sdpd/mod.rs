@@ -1,6 +1,7 @@
 //! SDPD engine shared by both scales: kernels, neighbour search, pair forces (each family in
 //! its own file, fused in one loop), the integrator and the time-step limits.
 
+pub mod bonds;
 pub mod density;
 pub mod eos;
 pub mod fluid;

@@ -6,6 +6,7 @@ use super::fluid::Fluid;
 use super::forces::{self, PairVirial};
 use super::kernel::Kernel;
 use super::neighbor::{PairList, VerletList};
+use super::bonds::Bonds;
 use super::noise::Stream;
 use super::particles::Particles;
 use super::timestep::Limits;
@@ -35,6 +36,8 @@ pub struct System<const D: usize> {
     pub virial: PairVirial<D>,
     /// Random stream of this system.
     pub rng: Stream,
+    /// Breakable bonds (gel networks); `None` for a plain fluid.
+    pub bonds: Option<Bonds>,
     /// Simulated time.
     pub time: f64,
     /// Steps taken.
@@ -62,6 +65,7 @@ impl<const D: usize> System<D> {
             kernel_f: Vec::new(),
             virial: PairVirial::default(),
             rng,
+            bonds: None,
             time: 0.0,
             step: 0,
             list: VerletList::new(SKIN_FRACTION * fluid.kernel.support()),
@@ -184,6 +188,15 @@ impl<const D: usize> System<D> {
             noise.then_some(&mut self.rng),
             want_virial.then_some(&mut self.virial),
         );
+        if let Some(b) = self.bonds.as_mut() {
+            b.break_stretched(&self.cell, &self.particles.pos);
+            b.add_forces(
+                &self.cell,
+                &self.particles.pos,
+                &mut self.particles.force,
+                want_virial.then_some(&mut self.virial.bond),
+            );
+        }
         Ok(())
     }
 

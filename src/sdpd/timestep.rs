@@ -28,6 +28,8 @@ pub struct Limits {
     pub friction: f64,
     /// Acceleration: FORCE_FACTOR sqrt(h/|a|max) (infinite when nothing accelerates).
     pub force: f64,
+    /// Bond oscillation (see `bonds::Morse::dt_limit`; infinite without bonds).
+    pub bond: f64,
 }
 
 impl Limits {
@@ -64,6 +66,7 @@ impl Limits {
             } else {
                 f64::INFINITY
             },
+            bond: f64::INFINITY,
         }
     }
 
@@ -74,6 +77,7 @@ impl Limits {
             (self.viscous, "viscous"),
             (self.friction, "friction"),
             (self.force, "force"),
+            (self.bond, "bond"),
         ]
         .into_iter()
         .fold(
@@ -87,8 +91,8 @@ impl fmt::Display for Limits {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "CFL {:.4e}, viscous {:.4e}, friction {:.4e}, force {:.4e}",
-            self.cfl, self.viscous, self.friction, self.force
+            "CFL {:.4e}, viscous {:.4e}, friction {:.4e}, force {:.4e}, bond {:.4e}",
+            self.cfl, self.viscous, self.friction, self.force, self.bond
         )
     }
 }
