@@ -74,13 +74,20 @@ fn outputs_are_identical_on_1_2_and_3_ranks() {
         assert!(reference.len() > 100, "{f} is nearly empty");
         for (k, run) in runs.iter().enumerate().skip(1) {
             let other = std::fs::read(run.join(f)).unwrap();
-            assert!(other == reference, "{f} differs between 1 and {} ranks", k + 1);
+            assert!(
+                other == reference,
+                "{f} differs between 1 and {} ranks",
+                k + 1
+            );
         }
     }
     // Replicas differ from each other (their streams are distinct) ...
     let r0 = std::fs::read(runs[0].join("stress.csv")).unwrap();
     let r1 = std::fs::read(runs[0].join("stress-r1.csv")).unwrap();
-    assert!(r0 != r1, "replicas 0 and 1 produced the same stress history");
+    assert!(
+        r0 != r1,
+        "replicas 0 and 1 produced the same stress history"
+    );
     // ... and the final figures agree across rank counts.
     let f1 = final_figures(&runs[0]);
     for run in &runs[1..] {

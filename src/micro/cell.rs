@@ -38,6 +38,15 @@ impl<const D: usize> Cell<D> {
         }
     }
 
+    /// A cell restored from saved parts (checkpoints): lattice vectors, accumulated
+    /// deformation and remap count.
+    pub fn from_parts(h: Matrix<D>, deformation: Matrix<D>, remaps: u64) -> Self {
+        let mut c = Self::from_matrix(h);
+        c.deformation = deformation;
+        c.remaps = remaps;
+        c
+    }
+
     /// Lattice vectors as columns [length].
     pub fn matrix(&self) -> &Matrix<D> {
         &self.h

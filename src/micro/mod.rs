@@ -3,4 +3,5 @@
 
 pub mod cell;
 pub mod model;
+pub mod network;
 pub mod stress;

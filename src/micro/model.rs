@@ -24,7 +24,7 @@ pub struct StressAverage<const D: usize> {
 
 /// The complete state of a model as plain named arrays, for checkpoints: restoring it and
 /// continuing must give bit-identical results to not stopping.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ModelState {
     /// Model name (must match the model restoring it).
     pub model: String,

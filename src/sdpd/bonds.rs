@@ -44,8 +44,8 @@ pub struct Bonds {
     pub i: Vec<u32>,
     /// Second particle of each bond.
     pub j: Vec<u32>,
-    /// Bonds per particle.
-    pub count: Vec<u8>,
+    /// Bond partners of each particle (at most c_d each).
+    pub partners: Vec<Vec<u32>>,
     /// Bonds formed so far.
     pub formed: u64,
     /// Bonds broken so far.
@@ -59,7 +59,7 @@ impl Bonds {
             morse,
             i: Vec::new(),
             j: Vec::new(),
-            count: vec![0; n],
+            partners: vec![Vec::new(); n],
             formed: 0,
             broken: 0,
         }
@@ -75,21 +75,22 @@ impl Bonds {
         self.i.is_empty()
     }
 
-    /// Whether `a` and `b` are bonded (linear in the bonds of `a`'s degree; used while
-    /// forming, when counts are small).
+    /// Bonds of particle `a`.
+    pub fn count(&self, a: usize) -> usize {
+        self.partners[a].len()
+    }
+
+    /// Whether `a` and `b` are bonded.
     pub fn bonded(&self, a: u32, b: u32) -> bool {
-        self.i
-            .iter()
-            .zip(&self.j)
-            .any(|(&x, &y)| (x == a && y == b) || (x == b && y == a))
+        self.partners[a as usize].contains(&b)
     }
 
     /// Add a bond.
     pub fn add(&mut self, a: u32, b: u32) {
         self.i.push(a);
         self.j.push(b);
-        self.count[a as usize] += 1;
-        self.count[b as usize] += 1;
+        self.partners[a as usize].push(b);
+        self.partners[b as usize].push(a);
         self.formed += 1;
     }
 
@@ -102,8 +103,8 @@ impl Bonds {
             let (a, b) = (self.i[k] as usize, self.j[k] as usize);
             let d = cell.minimum_image(&(pos[a] - pos[b]));
             if d.norm_squared() > rb2 {
-                self.count[a] -= 1;
-                self.count[b] -= 1;
+                self.partners[a].retain(|&x| x as usize != b);
+                self.partners[b].retain(|&x| x as usize != a);
                 self.i.swap_remove(k);
                 self.j.swap_remove(k);
                 broke += 1;
@@ -144,7 +145,11 @@ mod tests {
     #[test]
     fn morse_force_is_minus_the_derivative_of_its_potential() {
         // U = K_s [exp(-2x) - 2 exp(-x)], x = r - r0, so F = -dU/dr as written.
-        let m = Morse { k_s: 50.0, r0: 1.0, r_break: 1.8 };
+        let m = Morse {
+            k_s: 50.0,
+            r0: 1.0,
+            r_break: 1.8,
+        };
         let u = |r: f64| m.k_s * ((-2.0 * (r - 1.0)).exp() - 2.0 * (-(r - 1.0)).exp());
         for r in [0.7, 1.0, 1.3, 1.0 + 2f64.ln(), 1.79] {
             let e = 1e-6;
@@ -165,12 +170,20 @@ mod tests {
             Vector::<2>::new(9.8, 0.5), // 0.7 from particle 0 through the boundary
             Vector::<2>::new(0.5, 2.6),
         ];
-        let mut b = Bonds::new(Morse { k_s: 10.0, r0: 1.0, r_break: 1.8 }, 4);
+        let mut b = Bonds::new(
+            Morse {
+                k_s: 10.0,
+                r0: 1.0,
+                r_break: 1.8,
+            },
+            4,
+        );
         b.add(0, 1);
         b.add(0, 2);
         b.add(0, 3);
         assert_eq!(b.break_stretched(&cell, &pos), 1);
-        assert_eq!((b.len(), b.count[0], b.count[3], b.broken), (2, 2, 0, 1));
+        assert_eq!((b.len(), b.count(0), b.count(3), b.broken), (2, 2, 0, 1));
+        assert!(b.bonded(2, 0) && !b.bonded(0, 3));
         let mut f = vec![Vector::<2>::zeros(); 4];
         let mut w = Matrix::<2>::zeros();
         b.add_forces(&cell, &pos, &mut f, Some(&mut w));

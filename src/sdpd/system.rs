@@ -1,16 +1,17 @@
 //! One periodic SDPD system: particles in a deforming cell, advanced by velocity Verlet in
 //! SLLOD form (peculiar velocities; the affine flow L r is carried by the cell).
 
+use super::bonds::Bonds;
 use super::density;
 use super::fluid::Fluid;
 use super::forces::{self, PairVirial};
 use super::kernel::Kernel;
 use super::neighbor::{PairList, VerletList};
-use super::bonds::Bonds;
 use super::noise::Stream;
 use super::particles::Particles;
 use super::timestep::Limits;
 use crate::micro::cell::{expm, Cell, Matrix, Vector};
+use crate::micro::model::ModelState;
 use crate::{Error, Result};
 
 /// Verlet skin as a fraction of the cutoff.
@@ -240,6 +241,96 @@ impl<const D: usize> System<D> {
             .fold(Matrix::<D>::zeros(), |acc, (u, m)| {
                 acc + u * u.transpose() * *m
             })
+    }
+
+    /// Rebuild the neighbour list at the next force evaluation. Micro models call this at
+    /// the start of every span, so a state saved between spans needs no list.
+    pub fn invalidate_neighbours(&mut self) {
+        self.list.invalidate();
+    }
+
+    /// Append the dynamic state (positions, velocities, forces, cell, bonds, stream, clock,
+    /// gradient and step size) to `st`. Together with the construction parameters it
+    /// continues bit for bit; call between spans (see [`System::invalidate_neighbours`]).
+    pub fn save_into(&self, st: &mut ModelState) {
+        let flat = |v: &[Vector<D>]| {
+            v.iter()
+                .flat_map(|x| x.iter().copied())
+                .collect::<Vec<f64>>()
+        };
+        let p = &self.particles;
+        st.reals.push(("pos".into(), flat(&p.pos)));
+        st.reals.push(("vel".into(), flat(&p.vel)));
+        st.reals.push(("force".into(), flat(&p.force)));
+        st.reals
+            .push(("cell".into(), self.cell.matrix().iter().copied().collect()));
+        st.reals.push((
+            "deformation".into(),
+            self.cell.deformation().iter().copied().collect(),
+        ));
+        st.reals
+            .push(("grad".into(), self.grad.iter().copied().collect()));
+        st.reals.push(("clock".into(), vec![self.time, self.dt]));
+        st.words
+            .push(("counters".into(), vec![self.step, self.cell.remaps()]));
+        st.words
+            .push(("rng".into(), super::noise::stream_state(&self.rng).to_vec()));
+        if let Some(b) = &self.bonds {
+            st.words
+                .push(("bond_i".into(), b.i.iter().map(|&x| x as u64).collect()));
+            st.words
+                .push(("bond_j".into(), b.j.iter().map(|&x| x as u64).collect()));
+            st.words
+                .push(("bond_tally".into(), vec![b.formed, b.broken]));
+        }
+    }
+
+    /// Restore what [`System::save_into`] wrote into a system built with the same
+    /// parameters and particle count.
+    pub fn restore_from(&mut self, st: &ModelState) -> Result<()> {
+        let n = self.particles.len();
+        let vectors = |name: &str| -> Result<Vec<Vector<D>>> {
+            let v = st.real(name)?;
+            if v.len() != n * D {
+                return Err(Error::Io(format!(
+                    "saved `{name}` has {} values, expected {} ({n} particles in {D}D)",
+                    v.len(),
+                    n * D
+                )));
+            }
+            Ok(v.chunks(D).map(Vector::<D>::from_column_slice).collect())
+        };
+        let matrix = |name: &str| -> Result<Matrix<D>> {
+            let v = st.real(name)?;
+            if v.len() != D * D {
+                return Err(Error::Io(format!("saved `{name}` is not {D}x{D}")));
+            }
+            Ok(Matrix::<D>::from_column_slice(v))
+        };
+        self.particles.pos = vectors("pos")?;
+        self.particles.vel = vectors("vel")?;
+        self.particles.force = vectors("force")?;
+        let counters = st.word("counters")?;
+        self.cell = Cell::from_parts(matrix("cell")?, matrix("deformation")?, counters[1]);
+        self.step = counters[0];
+        let clock = st.real("clock")?;
+        self.time = clock[0];
+        self.set_dt(clock[1]);
+        self.set_gradient(matrix("grad")?);
+        let w = st.word("rng")?;
+        self.rng = super::noise::stream_from_state([w[0], w[1], w[2], w[3]]);
+        if let Some(b) = self.bonds.as_mut() {
+            let (bi, bj) = (st.word("bond_i")?, st.word("bond_j")?);
+            let tally = st.word("bond_tally")?;
+            *b = Bonds::new(b.morse, n);
+            for (&x, &y) in bi.iter().zip(bj) {
+                b.add(x as u32, y as u32);
+            }
+            b.formed = tally[0];
+            b.broken = tally[1];
+        }
+        self.invalidate_neighbours();
+        Ok(())
     }
 
     /// Neighbour-list builds so far.

@@ -1,0 +1,485 @@
+//! The paper's micro model: gel (G) and sol (S) SDPD particles, phi_gel = N_G/N, all in the
+//! same viscous, thermally fluctuating SDPD medium, gel particles joined by breakable Morse
+//! bonds with at most c_d bonds each. Formation follows Zohravi et al.: gel particles that
+//! come within a capture distance bond while both have fewer than c_d bonds.
+
+use crate::micro::cell::Matrix;
+use crate::micro::model::{MicroModel, ModelState, StressAverage};
+use crate::micro::stress::{batch_mean_stderr, deviatoric, StressMean, StressParts};
+use crate::sdpd::bonds::{Bonds, Morse};
+use crate::sdpd::noise;
+use crate::sdpd::system::System;
+use crate::{Error, Result};
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+/// Batches for the standard error of a span average.
+const BATCHES: usize = 10;
+
+/// Network parameters (paper names; lengths in the micro unit).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NetworkParams {
+    /// Gel fraction N_G / N, in [0, 1].
+    pub phi_gel: f64,
+    /// Crosslinking degree: most bonds per gel particle.
+    pub c_d: usize,
+    /// Morse bond strength K_s [energy].
+    pub k_s: f64,
+    /// Morse equilibrium length r0 [length].
+    pub r0: f64,
+    /// Breaking distance in units of r0 (> 1).
+    pub r_c: f64,
+    /// Gel particles closer than this bond during formation [length] (<= r_c r0).
+    pub capture: f64,
+    /// Formation stops when the mean bonds per gel particle reaches this (<= c_d).
+    pub target_bonds_per_gel: f64,
+    /// Fluid equilibration before bonding starts [time].
+    pub equilibration_time: f64,
+    /// Formation stops after this long even if the target is not reached [time].
+    pub formation_time: f64,
+}
+
+impl NetworkParams {
+    /// The Morse potential these parameters define.
+    pub fn morse(&self) -> Morse {
+        Morse {
+            k_s: self.k_s,
+            r0: self.r0,
+            r_break: self.r_c * self.r0,
+        }
+    }
+}
+
+/// What a formed network looks like.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NetworkStats {
+    /// Particles.
+    pub particles: usize,
+    /// Gel particles.
+    pub gel: usize,
+    /// Intact bonds.
+    pub bonds: usize,
+    /// Bonds formed and broken so far.
+    pub formed: u64,
+    /// Bonds broken so far.
+    pub broken: u64,
+    /// Broken / formed (0 when none formed).
+    pub broken_fraction: f64,
+    /// histogram[k] = gel particles with k bonds, k = 0..=c_d.
+    pub bonds_per_gel_histogram: Vec<usize>,
+    /// Mean bonds per gel particle.
+    pub mean_bonds_per_gel: f64,
+    /// Gel particles in the largest bonded cluster / all gel particles.
+    pub largest_cluster_fraction: f64,
+    /// Whether the largest cluster connects to its own periodic image along each axis.
+    pub percolates: Vec<bool>,
+    /// Longest intact bond / r0.
+    pub max_bond_length: f64,
+}
+
+/// A gel/sol network in a periodic SDPD box: a persistent micro simulation.
+#[derive(Debug, Clone)]
+pub struct Network<const D: usize> {
+    /// The SDPD box with its bonds.
+    pub system: System<D>,
+    /// Which particles are gel.
+    pub gel: Vec<bool>,
+    /// Parameters.
+    pub params: NetworkParams,
+    dt_max: f64,
+    cost: u64,
+}
+
+impl<const D: usize> Network<D> {
+    /// Turn an (equilibrated or fresh) SDPD system into an unbonded gel/sol mixture:
+    /// exactly round(phi_gel N) gel particles, chosen by a stream keyed by (seed, id) apart
+    /// from the dynamics' stream.
+    pub fn new(mut system: System<D>, params: NetworkParams, seed: u64, id: u64) -> Result<Self> {
+        let n = system.particles.len();
+        let n_gel = (params.phi_gel * n as f64).round() as usize;
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut rng = noise::stream(seed ^ 0x6765_6c5f_7479_7065, id);
+        // Partial Fisher–Yates: the first n_gel entries are a uniform random subset.
+        for k in 0..n_gel {
+            let r = k + (rng.random::<u64>() % (n - k) as u64) as usize;
+            order.swap(k, r);
+        }
+        let mut gel = vec![false; n];
+        for &k in &order[..n_gel] {
+            gel[k] = true;
+        }
+        system.bonds = Some(Bonds::new(params.morse(), n));
+        let dt_max = system.dt();
+        let m = system
+            .particles
+            .mass
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        let limit = params.morse().dt_limit(m);
+        if dt_max > limit * (1.0 + 1e-12) {
+            return Err(Error::case(
+                "time.dt",
+                format!(
+                    "dt = {dt_max:.4e} is above the bond limit {limit:.4e} (Morse stiffness \
+                     2 K_s = {}, mass {m}); lower it or let the code choose",
+                    2.0 * params.k_s
+                ),
+            ));
+        }
+        Ok(Network {
+            system,
+            gel,
+            params,
+            dt_max,
+            cost: 0,
+        })
+    }
+
+    /// Bonds of the network.
+    pub fn bonds(&self) -> &Bonds {
+        self.system
+            .bonds
+            .as_ref()
+            .expect("a network always has a bond list")
+    }
+
+    /// Equilibrate, then grow bonds between gel particles closer than the capture distance
+    /// while both have fewer than c_d, until the target connectivity or the formation time.
+    pub fn form(&mut self) -> Result<NetworkStats> {
+        let p = self.params;
+        let dt = self.system.dt();
+        self.system.invalidate_neighbours();
+        let eq_steps = (p.equilibration_time / dt).ceil() as u64;
+        for _ in 0..eq_steps {
+            self.system.step(false)?;
+        }
+        let n_gel = self.gel.iter().filter(|&&g| g).count();
+        let target = p.target_bonds_per_gel * n_gel as f64 / 2.0;
+        let form_steps = (p.formation_time / dt).ceil() as u64;
+        let capture2 = p.capture * p.capture;
+        for _ in 0..form_steps {
+            if self.bonds().len() as f64 >= target {
+                break;
+            }
+            self.system.step(false)?;
+            let sys = &mut self.system;
+            let bonds = sys.bonds.as_mut().expect("network bonds");
+            for k in 0..sys.pairs.len() {
+                let (a, b) = (sys.pairs.i[k], sys.pairs.j[k]);
+                if !(self.gel[a as usize] && self.gel[b as usize]) {
+                    continue;
+                }
+                if sys.pairs.rij[k].norm_squared() >= capture2
+                    || bonds.count(a as usize) >= p.c_d
+                    || bonds.count(b as usize) >= p.c_d
+                    || bonds.bonded(a, b)
+                {
+                    continue;
+                }
+                bonds.add(a, b);
+            }
+        }
+        self.cost += (eq_steps + form_steps) * self.system.particles.len() as u64;
+        // Start the measured dynamics from a clean bond tally.
+        let b = self.system.bonds.as_mut().expect("network bonds");
+        b.formed = b.len() as u64;
+        b.broken = 0;
+        self.system.time = 0.0;
+        Ok(self.stats())
+    }
+
+    /// Bond statistics, cluster sizes and percolation of the current network.
+    pub fn stats(&self) -> NetworkStats {
+        let b = self.bonds();
+        let p = &self.system.particles;
+        let n = p.len();
+        let c_d = self.params.c_d;
+        let mut hist = vec![0usize; c_d.max(1) + 1];
+        let mut n_gel = 0;
+        for (k, &g) in self.gel.iter().enumerate() {
+            if g {
+                n_gel += 1;
+                let top = hist.len() - 1;
+                hist[b.count(k).min(top)] += 1;
+            }
+        }
+        // Clusters by breadth-first search over bonds, carrying unwrapped positions: a bond
+        // that closes a loop through a periodic image means the cluster percolates.
+        let cell = &self.system.cell;
+        let mut seen = vec![false; n];
+        let mut unwrapped = p.pos.clone();
+        let mut best = (0usize, vec![false; D]);
+        for start in 0..n {
+            if !self.gel[start] || seen[start] {
+                continue;
+            }
+            seen[start] = true;
+            let mut queue = vec![start];
+            let mut size = 0;
+            let mut wraps = vec![false; D];
+            while let Some(u) = queue.pop() {
+                size += 1;
+                for &v in &b.partners[u] {
+                    let v = v as usize;
+                    let d = cell.minimum_image(&(p.pos[v] - p.pos[u]));
+                    let there = unwrapped[u] + d;
+                    if seen[v] {
+                        let shift = cell.to_fractional(&(there - unwrapped[v]));
+                        for k in 0..D {
+                            wraps[k] |= shift[k].round() != 0.0;
+                        }
+                    } else {
+                        seen[v] = true;
+                        unwrapped[v] = there;
+                        queue.push(v);
+                    }
+                }
+            }
+            if size > best.0 {
+                best = (size, wraps);
+            }
+        }
+        let max_len = (0..b.len())
+            .map(|k| {
+                let (x, y) = (b.i[k] as usize, b.j[k] as usize);
+                cell.minimum_image(&(p.pos[x] - p.pos[y])).norm()
+            })
+            .fold(0.0, f64::max);
+        NetworkStats {
+            particles: n,
+            gel: n_gel,
+            bonds: b.len(),
+            formed: b.formed,
+            broken: b.broken,
+            broken_fraction: if b.formed > 0 {
+                b.broken as f64 / b.formed as f64
+            } else {
+                0.0
+            },
+            bonds_per_gel_histogram: hist,
+            mean_bonds_per_gel: if n_gel > 0 {
+                2.0 * b.len() as f64 / n_gel as f64
+            } else {
+                0.0
+            },
+            largest_cluster_fraction: if n_gel > 0 {
+                best.0 as f64 / n_gel as f64
+            } else {
+                0.0
+            },
+            percolates: best.1,
+            max_bond_length: max_len / self.params.r0,
+        }
+    }
+
+    /// Fraction of the bonds present after formation that have broken since.
+    pub fn broken_fraction(&self) -> f64 {
+        let b = self.bonds();
+        if b.formed == 0 {
+            0.0
+        } else {
+            b.broken as f64 / b.formed as f64
+        }
+    }
+}
+
+impl<const D: usize> MicroModel<D> for Network<D> {
+    fn name(&self) -> &'static str {
+        "network"
+    }
+
+    fn advance(&mut self, grad: &Matrix<D>, span: f64) -> Result<StressAverage<D>> {
+        if !(span > 0.0 && span.is_finite()) {
+            return Err(Error::numerics(format!(
+                "network: span must be positive, got {span}"
+            )));
+        }
+        // Whole steps no longer than the stable dt, exactly filling the span.
+        let n = ((span / self.dt_max) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+        let h = span / n as f64;
+        let sys = &mut self.system;
+        if h != sys.dt() {
+            sys.set_dt(h);
+        }
+        if grad != sys.gradient() {
+            sys.set_gradient(*grad);
+        }
+        sys.invalidate_neighbours();
+        let mut mean = StressMean::<D>::default();
+        let mut series: Vec<Matrix<D>> = Vec::with_capacity(n);
+        for _ in 0..n {
+            sys.step(true)?;
+            let s = StressParts::new(&sys.kinetic_tensor(), &sys.virial, sys.cell.volume());
+            series.push(deviatoric(&s.total()));
+            mean.push(&s);
+        }
+        self.cost += (n * sys.particles.len()) as u64;
+        let m = mean.mean();
+        let stderr = Matrix::<D>::from_fn(|a, b| {
+            let x: Vec<f64> = series.iter().map(|s| s[(a, b)]).collect();
+            let e = batch_mean_stderr(&x, BATCHES).1;
+            if e.is_finite() {
+                e
+            } else {
+                0.0
+            }
+        });
+        Ok(StressAverage {
+            mean: deviatoric(&m.total()),
+            stderr,
+            samples: n,
+            parts: vec![
+                ("kinetic", deviatoric(&m.kinetic)),
+                ("pair", deviatoric(&(m.pressure + m.viscous + m.noise))),
+                ("bond", deviatoric(&m.bond)),
+            ],
+        })
+    }
+
+    fn time(&self) -> f64 {
+        self.system.time
+    }
+
+    fn cost(&self) -> u64 {
+        self.cost
+    }
+
+    fn dt(&self) -> f64 {
+        self.dt_max
+    }
+
+    fn save(&self) -> ModelState {
+        let mut st = ModelState {
+            model: "network".into(),
+            ..Default::default()
+        };
+        self.system.save_into(&mut st);
+        st.words
+            .push(("gel".into(), self.gel.iter().map(|&g| g as u64).collect()));
+        st.words.push(("cost".into(), vec![self.cost]));
+        st
+    }
+
+    fn restore(&mut self, st: &ModelState) -> Result<()> {
+        if st.model != "network" {
+            return Err(Error::Io(format!(
+                "cannot restore a `{}` state into a network",
+                st.model
+            )));
+        }
+        self.system.restore_from(st)?;
+        let gel = st.word("gel")?;
+        if gel.len() != self.gel.len() {
+            return Err(Error::Io(format!(
+                "saved network has {} particles, this one {}",
+                gel.len(),
+                self.gel.len()
+            )));
+        }
+        self.gel = gel.iter().map(|&g| g != 0).collect();
+        self.cost = st.word("cost")?[0];
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::case::KernelKind;
+    use crate::micro::cell::{Cell, Vector};
+    use crate::sdpd::eos::Tait;
+    use crate::sdpd::fluid::Fluid;
+    use crate::sdpd::gauss::Ziggurat;
+    use crate::sdpd::kernel::AnyKernel;
+    use crate::sdpd::particles::{lattice, Particles};
+
+    fn fluid_box(n: usize, seed: u64, dt: f64) -> System<2> {
+        let fluid = Fluid::new(
+            2,
+            AnyKernel::new(KernelKind::Lucy, 2, 3.0),
+            Tait {
+                c: 10.0,
+                rho0: 1.0,
+                p_background: 0.0,
+            },
+            1.0,
+            0.0,
+            1.0,
+        );
+        let mut p = Particles::new(lattice::<2>(&[n, n], 1.0), 1.0);
+        let mut rng = noise::stream(seed, 0);
+        for u in p.vel.iter_mut() {
+            *u = Vector::<2>::from_fn(|_, _| Ziggurat::get().sample(&mut rng));
+        }
+        let cell = Cell::orthorhombic([n as f64; 2]);
+        System::new(p, cell, fluid, rng, dt).unwrap()
+    }
+
+    fn params() -> NetworkParams {
+        NetworkParams {
+            phi_gel: 0.69,
+            c_d: 3,
+            k_s: 50.0,
+            r0: 1.0,
+            r_c: 1.8,
+            capture: 1.0,
+            target_bonds_per_gel: 3.0,
+            equilibration_time: 1.0,
+            formation_time: 10.0,
+        }
+    }
+
+    #[test]
+    fn formed_network_respects_c_d_and_r_c() {
+        let mut net = Network::new(fluid_box(20, 1, 0.01), params(), 5, 0).unwrap();
+        let st = net.form().unwrap();
+        eprintln!("{st:?}");
+        assert_eq!(st.gel, 276);
+        assert!(st.bonds > 0);
+        let b = net.bonds();
+        for k in 0..net.gel.len() {
+            assert!(b.count(k) <= 3);
+            if !net.gel[k] {
+                assert_eq!(b.count(k), 0, "a sol particle is bonded");
+            }
+        }
+        assert!(st.max_bond_length <= 1.8);
+        assert_eq!(st.bonds_per_gel_histogram.iter().sum::<usize>(), 276);
+    }
+
+    #[test]
+    fn save_restore_continues_bit_for_bit() {
+        let mut a = Network::new(fluid_box(12, 2, 0.01), params(), 5, 1).unwrap();
+        a.form().unwrap();
+        let l = Matrix::<2>::new(0.0, 0.5, 0.0, 0.0);
+        let mut b = a.clone();
+        let ra: Vec<_> = (0..6).map(|_| a.advance(&l, 0.1).unwrap().mean).collect();
+        let mut rb: Vec<_> = (0..3).map(|_| b.advance(&l, 0.1).unwrap().mean).collect();
+        let saved = b.save();
+        let mut c = Network::new(fluid_box(12, 99, 0.01), params(), 77, 3).unwrap();
+        c.restore(&saved).unwrap();
+        rb.extend((0..3).map(|_| c.advance(&l, 0.1).unwrap().mean));
+        assert_eq!(ra, rb);
+        assert_eq!(a.system.particles.pos, c.system.particles.pos);
+    }
+
+    #[test]
+    fn without_gel_it_is_the_plain_fluid() {
+        let mut p = params();
+        p.phi_gel = 0.0;
+        let mut net = Network::new(fluid_box(12, 3, 0.01), p, 5, 0).unwrap();
+        let mut plain = fluid_box(12, 3, 0.01);
+        let l = Matrix::<2>::new(0.0, 0.2, 0.0, 0.0);
+        plain.set_gradient(l);
+        for _ in 0..4 {
+            net.advance(&l, 0.25).unwrap();
+            plain.invalidate_neighbours();
+            for _ in 0..25 {
+                plain.step(true).unwrap();
+            }
+        }
+        assert_eq!(net.bonds().len(), 0);
+        assert_eq!(net.system.particles.pos, plain.particles.pos);
+    }
+}
