@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
-    /// Which scene to run: `equilibrium` or `shear`.
+    /// Which scene to run: `equilibrium`, `shear`, `saos` or `form`.
     pub scene: SceneKind,
     /// Spatial dimension D: 2 or 3.
     #[serde(default = "default_dim")]
@@ -41,6 +41,12 @@ pub struct Case {
     /// Replicas and MPI distribution.
     #[serde(default)]
     pub run: RunSpec,
+    /// The micro model driven by `shear` and `saos` (absent: the plain SDPD box itself).
+    #[serde(default)]
+    pub micro: Option<MicroSpec>,
+    /// Oscillatory shear (scene `saos`).
+    #[serde(default)]
+    pub saos: Option<SaosSpec>,
 }
 
 /// Scenes known to the program.
@@ -52,6 +58,155 @@ pub enum SceneKind {
     /// Periodic SDPD fluid in a deforming cell under an imposed velocity gradient: writes
     /// `stress.csv` (Irving–Kirkwood stress).
     Shear,
+    /// Small-amplitude oscillatory shear of the micro model over a list of frequencies:
+    /// writes `saos.csv` (omega, G', G'').
+    Saos,
+    /// Form and save network realizations (one per replica): writes `network-rK.json`.
+    Form,
+}
+
+/// Micro models selectable by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// No polymer stress.
+    None,
+    /// Upper-convected Maxwell / Oldroyd-B constitutive equation.
+    OldroydB,
+    /// Brownian dumbbells (Hookean, FENE-P or FENE).
+    Dumbbell,
+    /// The paper's gel/sol SDPD network with breakable Morse bonds.
+    Network,
+}
+
+/// Which micro model, and its parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MicroSpec {
+    /// Model name: `none`, `oldroyd_b`, `dumbbell` or `network`.
+    pub model: ModelKind,
+    /// Oldroyd-B parameters (model `oldroyd_b`).
+    #[serde(default)]
+    pub oldroyd_b: Option<OldroydBSpec>,
+    /// Dumbbell parameters (model `dumbbell`).
+    #[serde(default)]
+    pub dumbbell: Option<DumbbellSpec>,
+    /// Network parameters (model `network`; the SDPD medium is [box] and [sdpd]).
+    #[serde(default)]
+    pub network: Option<NetworkSpec>,
+}
+
+/// Oldroyd-B / upper-convected Maxwell.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OldroydBSpec {
+    /// Polymer viscosity eta_p [viscosity].
+    pub eta_p: f64,
+    /// Relaxation time lambda [time].
+    pub lambda: f64,
+}
+
+/// Dumbbell spring laws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpringKind {
+    /// Linear spring F = H Q.
+    Hookean,
+    /// Peterlin closure of FENE: F = H Q / (1 - <Q^2>/Q0^2).
+    FeneP,
+    /// Finitely extensible: F = H Q / (1 - Q^2/Q0^2).
+    Fene,
+}
+
+/// An ensemble of Brownian dumbbells.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DumbbellSpec {
+    /// Dumbbells in the ensemble.
+    #[serde(default = "default_dumbbells")]
+    pub count: usize,
+    /// Polymer viscosity eta_p = n kBT lambda [viscosity].
+    pub eta_p: f64,
+    /// Relaxation time lambda = zeta/(4H) [time].
+    pub lambda: f64,
+    /// Thermal energy kBT [energy].
+    #[serde(default = "one")]
+    pub kbt: f64,
+    /// Spring law.
+    #[serde(default = "default_spring")]
+    pub spring: SpringKind,
+    /// FENE extensibility b = H Q0^2 / kBT (FENE and FENE-P only).
+    #[serde(default = "default_fene_b")]
+    pub b: f64,
+    /// Time step [time]; absent: lambda/100.
+    #[serde(default)]
+    pub dt: Option<f64>,
+}
+
+/// The gel/sol network (Zohravi et al. formation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkSpec {
+    /// Gel fraction phi_gel = N_G / N, in [0, 1].
+    pub phi_gel: f64,
+    /// Crosslinking degree c_d: most bonds per gel particle.
+    pub c_d: usize,
+    /// Morse bond strength K_s [energy].
+    pub k_s: f64,
+    /// Morse equilibrium length r0 [length].
+    #[serde(default = "one")]
+    pub r0: f64,
+    /// Bond-breaking distance r_c in units of r0 (> 1).
+    pub r_c: f64,
+    /// Capture distance for bonding during formation [length]; absent: r0.
+    #[serde(default)]
+    pub capture: Option<f64>,
+    /// Formation stops at this mean number of bonds per gel particle; absent: c_d.
+    #[serde(default)]
+    pub target_bonds_per_gel: Option<f64>,
+    /// Fluid equilibration before bonding starts [time].
+    #[serde(default = "default_equilibration")]
+    pub equilibration_time: f64,
+    /// Longest formation time [time].
+    #[serde(default = "default_formation")]
+    pub formation_time: f64,
+    /// Load a saved realization instead of forming one; `{r}` is replaced by the replica
+    /// index (e.g. `runs/form/network-r{r}.json`).
+    #[serde(default)]
+    pub load: Option<String>,
+}
+
+/// Small-amplitude oscillatory shear gamma(t) = gamma0 sin(omega t).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SaosSpec {
+    /// Strain amplitude gamma0.
+    #[serde(default = "default_gamma0")]
+    pub gamma0: f64,
+    /// Angular frequencies [1/time]; alternatively omega_min, omega_max, n_omega.
+    #[serde(default)]
+    pub omegas: Option<Vec<f64>>,
+    /// Lowest frequency of a log range [1/time].
+    #[serde(default)]
+    pub omega_min: Option<f64>,
+    /// Highest frequency of a log range [1/time].
+    #[serde(default)]
+    pub omega_max: Option<f64>,
+    /// Frequencies in the log range.
+    #[serde(default)]
+    pub n_omega: Option<usize>,
+    /// Measured cycles per frequency.
+    #[serde(default = "default_cycles")]
+    pub cycles: usize,
+    /// Cycles discarded as transient before measuring.
+    #[serde(default = "default_transient")]
+    pub transient_cycles: usize,
+    /// Spans (stress samples) per cycle.
+    #[serde(default = "default_spans")]
+    pub spans_per_cycle: usize,
+    /// Optional strain amplitudes of a linearity check at the highest frequency.
+    #[serde(default)]
+    pub amplitudes: Option<Vec<f64>>,
 }
 
 /// The periodic box, filled with a simple square (2D) or cubic (3D) lattice.
@@ -208,6 +363,33 @@ fn default_progress() -> f64 {
 }
 fn default_replicas() -> usize {
     1
+}
+fn default_dumbbells() -> usize {
+    2000
+}
+fn default_spring() -> SpringKind {
+    SpringKind::Hookean
+}
+fn default_fene_b() -> f64 {
+    50.0
+}
+fn default_equilibration() -> f64 {
+    5.0
+}
+fn default_formation() -> f64 {
+    50.0
+}
+fn default_gamma0() -> f64 {
+    0.05
+}
+fn default_cycles() -> usize {
+    4
+}
+fn default_transient() -> usize {
+    1
+}
+fn default_spans() -> usize {
+    50
 }
 
 impl Default for SdpdSpec {
