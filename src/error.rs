@@ -31,6 +31,15 @@ impl Error {
         Error::Numerics(message.into())
     }
 
+    /// An error of the kind that exits with `code` (for errors relayed between ranks).
+    pub fn from_code(code: i32, message: impl Into<String>) -> Self {
+        match code {
+            2 => Error::case("case", message),
+            3 => Error::Numerics(message.into()),
+            _ => Error::Parallel(message.into()),
+        }
+    }
+
     /// Process exit code: 2 for bad input, 3 for numerical stops, 4 for I/O and parallel.
     pub fn exit_code(&self) -> i32 {
         match self {

@@ -4,4 +4,5 @@
 pub mod cell;
 pub mod model;
 pub mod network;
+pub mod registry;
 pub mod stress;

@@ -56,3 +56,60 @@ impl World {
         s
     }
 }
+
+/// Run tasks `0..n` round-robin over the ranks (task t on rank t mod size) and bring every
+/// result to rank 0 in task order (`Some` there, `None` elsewhere). If a task fails on any
+/// rank, every rank returns an error with the failing task's exit code; the failing rank's
+/// own error carries the full message, rank 0 logs the others'.
+pub fn distribute<T, F>(world: &World, n: usize, mut task: F) -> Result<Option<Vec<T>>>
+where
+    T: serde::Serialize + serde::de::DeserializeOwned,
+    F: FnMut(usize) -> Result<T>,
+{
+    type Payload<T> = std::result::Result<Vec<(usize, T)>, (i32, String)>;
+    let local: Result<Vec<(usize, T)>> = (world.rank()..n)
+        .step_by(world.size())
+        .map(|t| task(t).map(|v| (t, v)))
+        .collect();
+    let (payload, local_err) = match local {
+        Ok(v) => (serde_json::to_string(&Payload::<T>::Ok(v)), None),
+        Err(e) => (
+            serde_json::to_string(&Payload::<T>::Err((e.exit_code(), e.to_string()))),
+            Some(e),
+        ),
+    };
+    let payload = payload.map_err(|e| Error::Parallel(e.to_string()))?;
+    let mut status = 0;
+    let mut results = None;
+    if let Some(all) = world.gather_strings(&payload) {
+        let mut out = Vec::with_capacity(n);
+        for (rank, text) in all.iter().enumerate() {
+            match serde_json::from_str::<Payload<T>>(text) {
+                Ok(Ok(v)) => out.extend(v),
+                Ok(Err((code, msg))) => {
+                    if rank != 0 {
+                        log::error!("rank {rank}: {msg}");
+                    }
+                    status = code;
+                }
+                Err(e) => {
+                    log::error!("rank {rank}: undecodable result: {e}");
+                    status = 4;
+                }
+            }
+        }
+        out.sort_by_key(|(t, _)| *t);
+        results = Some(out.into_iter().map(|(_, v)| v).collect());
+    }
+    let status = world.broadcast_status(status);
+    if let Some(e) = local_err {
+        return Err(e);
+    }
+    if status != 0 {
+        return Err(Error::from_code(
+            status,
+            "a task on another rank stopped the run (its message is above)",
+        ));
+    }
+    Ok(results)
+}

@@ -123,51 +123,14 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
         std::fs::write(opts.out_dir.join("case.toml"), &opts.resolved_case_toml)?;
         log::info!("plan:\n{}", plan(case)?);
     }
-    let local: Result<Vec<ReplicaResult>> = (world.rank()..case.run.replicas)
-        .step_by(world.size())
-        .map(|r| match case.dim {
-            2 => periodic::run_replica::<2>(case, r, world.rank(), &opts.out_dir),
-            _ => periodic::run_replica::<3>(case, r, world.rank(), &opts.out_dir),
-        })
-        .collect();
-    let payload = match &local {
-        Ok(v) => serde_json::to_string(&Ok::<_, String>(v)),
-        Err(e) => serde_json::to_string(&Err::<Vec<ReplicaResult>, _>(e.to_string())),
+    let results = crate::parallel::distribute(world, case.run.replicas, |r| match case.dim {
+        2 => periodic::run_replica::<2>(case, r, world.rank(), &opts.out_dir),
+        _ => periodic::run_replica::<3>(case, r, world.rank(), &opts.out_dir),
+    })?;
+    if let Some(results) = results {
+        write_summary(case, opts, world, &results, start.elapsed().as_secs_f64())?;
     }
-    .map_err(|e| Error::Parallel(e.to_string()))?;
-    let gathered = world.gather_strings(&payload);
-    let mut status = 0;
-    if let Some(all) = gathered {
-        match collect(all) {
-            Ok(results) => {
-                write_summary(case, opts, world, &results, start.elapsed().as_secs_f64())?
-            }
-            Err(msg) => {
-                log::error!("{msg}");
-                status = local.as_ref().err().map_or(3, Error::exit_code);
-            }
-        }
-    }
-    let status = world.broadcast_status(status);
-    match (local, status) {
-        (Err(e), _) => Err(e),
-        (Ok(_), 0) => Ok(()),
-        (Ok(_), _) => Err(Error::Parallel(
-            "another rank stopped the run (see its message)".into(),
-        )),
-    }
-}
-
-/// Decode the per-rank payloads into replica results in replica order.
-fn collect(all: Vec<String>) -> std::result::Result<Vec<ReplicaResult>, String> {
-    let mut out = Vec::new();
-    for (rank, s) in all.iter().enumerate() {
-        let r: std::result::Result<Vec<ReplicaResult>, String> =
-            serde_json::from_str(s).map_err(|e| format!("rank {rank}: undecodable result: {e}"))?;
-        out.extend(r.map_err(|e| format!("rank {rank}: {e}"))?);
-    }
-    out.sort_by_key(|r| r.replica);
-    Ok(out)
+    Ok(())
 }
 
 fn write_summary(

@@ -1,7 +1,9 @@
 //! Turn a validated case into a ready periodic SDPD system: lattice, fluid, random stream,
 //! velocities, the time step (checked against the stability limits) and the imposed flow.
 
+use crate::io::case::ModelKind;
 use crate::io::Case;
+use crate::sdpd::bonds::Morse;
 use crate::micro::cell::{Cell, Matrix, Vector};
 use crate::sdpd::eos::Tait;
 use crate::sdpd::fluid::Fluid;
@@ -64,6 +66,16 @@ impl<const D: usize> Schedule<D> {
     }
 }
 
+/// The Morse bonds a network case will add to the box (they bound the time step).
+pub fn network_bonds(case: &Case) -> Option<Morse> {
+    let net = case.micro.as_ref()?.network.as_ref()?;
+    (case.micro.as_ref()?.model == ModelKind::Network).then_some(Morse {
+        k_s: net.k_s,
+        r0: net.r0,
+        r_break: net.r_c * net.r0,
+    })
+}
+
 /// A system ready to run and the quantities derived on the way.
 pub struct Setup<const D: usize> {
     /// The system, forces evaluated, velocities drawn.
@@ -98,7 +110,10 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
     let rng = noise::stream(case.seed, replica);
 
     let mut system = System::new(particles, cell, fluid, rng, 1.0)?;
-    let limits = system.limits()?;
+    let mut limits = system.limits()?;
+    if let Some(morse) = network_bonds(case) {
+        limits.bond = morse.dt_limit(sd.mass);
+    }
     let (limit, which) = limits.min();
     let t = &case.time;
     let (dt, dt_origin) = match t.dt {
@@ -126,10 +141,11 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
         ),
     };
     system.set_dt(dt);
+    // Scenes without a run length in [time] (saos, form) take theirs elsewhere.
     let steps = match (t.steps, t.t_end) {
         (Some(n), _) => n,
         (None, Some(t_end)) => (t_end / dt).ceil() as u64,
-        (None, None) => return Err(Error::case("time", "give time.steps or time.t_end")),
+        (None, None) => 0,
     };
     let schedule = Schedule::from_case(case);
     system.set_gradient(schedule.at(0.0));

@@ -1,0 +1,78 @@
+//! Build the micro model a case names. A new model is one file beside this one plus one arm
+//! here.
+
+use crate::io::case::{ModelKind, NetworkSpec};
+use crate::io::Case;
+use crate::micro::model::{MicroModel, ModelState};
+use crate::micro::network::{Network, NetworkParams, NetworkStats};
+use crate::scene::setup;
+use crate::{Error, Result};
+use std::path::Path;
+
+/// The model of `case` for replica (or macro particle) `id`, ready to advance.
+pub fn build<const D: usize>(case: &Case, id: u64) -> Result<Box<dyn MicroModel<D>>> {
+    let micro = case
+        .micro
+        .as_ref()
+        .ok_or_else(|| Error::case("micro", "this scene needs a [micro] table"))?;
+    Ok(match micro.model {
+        ModelKind::Network => Box::new(network::<D>(case, id)?.0),
+        other => {
+            return Err(Error::case(
+                "micro.model",
+                format!("model `{other:?}` is not available yet"),
+            ))
+        }
+    })
+}
+
+/// The network parameters of a case's `[micro.network]` table.
+pub fn network_params(spec: &NetworkSpec) -> NetworkParams {
+    NetworkParams {
+        phi_gel: spec.phi_gel,
+        c_d: spec.c_d,
+        k_s: spec.k_s,
+        r0: spec.r0,
+        r_c: spec.r_c,
+        capture: spec.capture.unwrap_or(spec.r0),
+        target_bonds_per_gel: spec.target_bonds_per_gel.unwrap_or(spec.c_d as f64),
+        equilibration_time: spec.equilibration_time,
+        formation_time: spec.formation_time,
+    }
+}
+
+/// A network realization for replica `id`: loaded from `micro.network.load` (with `{r}`
+/// replaced by `id`) or formed in the case's SDPD box.
+pub fn network<const D: usize>(case: &Case, id: u64) -> Result<(Network<D>, NetworkStats)> {
+    let spec = case
+        .micro
+        .as_ref()
+        .and_then(|m| m.network.as_ref())
+        .ok_or_else(|| Error::case("micro.network", "model `network` needs a [micro.network] table"))?;
+    let s = setup::build::<D>(case, id)?;
+    let mut net = Network::new(s.system, network_params(spec), case.seed, id)?;
+    let stats = match &spec.load {
+        Some(pattern) => {
+            let path = pattern.replace("{r}", &id.to_string());
+            net.restore(&read_state(Path::new(&path))?)?;
+            net.stats()
+        }
+        None => net.form()?,
+    };
+    Ok((net, stats))
+}
+
+/// Read a saved model state (JSON, as written by the `form` scene).
+pub fn read_state(path: &Path) -> Result<ModelState> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::Io(format!("cannot read saved network `{}`: {e}", path.display())))?;
+    serde_json::from_str(&text)
+        .map_err(|e| Error::Io(format!("`{}` is not a saved model state: {e}", path.display())))
+}
+
+/// Write a model state as JSON (f64 values round-trip exactly).
+pub fn write_state(path: &Path, st: &ModelState) -> Result<()> {
+    let text = serde_json::to_string(st).map_err(|e| Error::Io(e.to_string()))?;
+    std::fs::write(path, text)
+        .map_err(|e| Error::Io(format!("cannot write `{}`: {e}", path.display())))
+}
