@@ -208,7 +208,7 @@ fn dumbbell_saos<const D: usize>(seed: u64) -> f64 {
         let g = p.modulus();
         let omega = wl / lambda;
         let mut m = Dumbbells::<D>::new(p, seed, 3).unwrap();
-        let pt = oscillate(&mut m, 1.0, omega, transient, 16, 32).unwrap();
+        let pt = oscillate(&mut m, 1.0, omega, transient, 32, 32).unwrap();
         let (gs, gl) = maxwell(g, lambda, omega);
         assert!(pt.g_storage_err < 0.05 * gs, "D={D} wl={wl}: {pt:?}");
         assert!(pt.g_loss_err < 0.05 * gl, "D={D} wl={wl}: {pt:?}");
@@ -245,7 +245,7 @@ fn steady_eta<const D: usize>(p: DumbbellParams, wi: f64) -> (f64, f64) {
 fn fene_p_shear_thins() {
     let b = 50.0;
     let p = DumbbellParams {
-        count: 2_000,
+        count: 10_000,
         eta_p: 1.0,
         lambda: 1.0,
         kbt: 1.0,

@@ -6,11 +6,14 @@
 //! end is exact). After the transient cycles, the span-averaged shear stress s_xy of each
 //! measured cycle is fitted by least squares to gamma0 [G' sin(omega t) + G'' cos(omega t)],
 //! with the exact span averages of sin and cos as the regressors (the model returns span
-//! averages, so regressor and response are the same kind of quantity). The reported moduli
-//! are the means of the per-cycle values and their standard errors over cycles.
+//! averages, so regressor and response are the same kind of quantity), and divided by the
+//! fundamental-harmonic factor sinc^2(pi/n) of the piecewise-linear strain actually imposed.
+//! The reported moduli are the means of the per-cycle values and their standard errors over
+//! cycles.
 
 use crate::micro::cell::Matrix;
 use crate::micro::model::MicroModel;
+use crate::micro::stress::batch_mean_stderr;
 use crate::{Error, Result};
 use std::f64::consts::PI;
 
@@ -23,7 +26,8 @@ pub struct SaosPoint {
     pub g_storage: f64,
     /// Loss modulus G'' [stress].
     pub g_loss: f64,
-    /// Standard error of G' over the measured cycles (0 for a single cycle).
+    /// Standard error of G' over the measured cycles (batches of two cycles from 8 cycles
+    /// on; 0 for a single cycle).
     pub g_storage_err: f64,
     /// Standard error of G'' over the measured cycles (0 for a single cycle).
     pub g_loss_err: f64,
@@ -31,14 +35,20 @@ pub struct SaosPoint {
     pub cycles: usize,
 }
 
+/// Mean of the per-cycle values and its standard error: from batches of two consecutive
+/// cycles when there are at least 8 (successive cycles of a stochastic model share slow
+/// fluctuations: for Hookean dumbbells at omega lambda = 2 the lag-one correlation of the
+/// per-cycle G'' is about 0.1, which plain per-cycle errors would ignore), else from the
+/// cycles themselves; zero for one cycle.
 fn mean_stderr(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n;
-    if x.len() < 2 {
+    let n = x.len();
+    let m = x.iter().sum::<f64>() / n as f64;
+    if n < 2 {
         return (m, 0.0);
     }
-    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
+    let batches = if n >= 8 { n / 2 } else { n };
+    let (_, se) = batch_mean_stderr(x, batches);
+    (m, se)
 }
 
 /// Drive `model` in oscillatory shear gamma0 sin(omega t) and fit G', G''.
@@ -111,6 +121,14 @@ pub fn oscillate<const D: usize>(
             gl.push((sss * cy - ssc * sy) / det);
         }
     }
+    // The imposed strain is piecewise linear through the exact values gamma0 sin(omega t_k)
+    // (piecewise-constant rate): its fundamental harmonic is gamma0 sinc^2(pi/n) sin(omega t),
+    // in phase, so the modulus per unit imposed fundamental strain is the fit divided by
+    // sinc^2(pi/n) (a 3.2e-3 correction at 32 spans per cycle; what remains is O(n^-4)).
+    let x = PI / n as f64;
+    let hold = (x.sin() / x).powi(2);
+    let gs: Vec<f64> = gs.iter().map(|g| g / hold).collect();
+    let gl: Vec<f64> = gl.iter().map(|g| g / hold).collect();
     let (g_storage, g_storage_err) = mean_stderr(&gs);
     let (g_loss, g_loss_err) = mean_stderr(&gl);
     Ok(SaosPoint {
