@@ -1,8 +1,13 @@
-//! Microscale: the [`model::MicroModel`] seam and its models, the deforming periodic cell
-//! and the Irving–Kirkwood stress.
+//! Microscale: the [`model::MicroModel`] seam and its models (one file each, registered in
+//! [`registry`]), the deforming periodic cell, the Irving–Kirkwood stress and the SAOS
+//! analysis.
 
 pub mod cell;
+pub mod dumbbell;
 pub mod model;
 pub mod network;
+pub mod none;
+pub mod oldroyd_b;
 pub mod registry;
+pub mod saos;
 pub mod stress;
