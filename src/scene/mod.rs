@@ -1,7 +1,10 @@
 //! Scene drivers: what a case asks the program to do. A scene is a file here plus one line
 //! in [`run`]'s dispatch.
 
+pub mod form;
+pub mod model_shear;
 pub mod periodic;
+pub mod saos;
 pub mod setup;
 
 use crate::io::case::SceneKind;
@@ -123,6 +126,41 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
         std::fs::write(opts.out_dir.join("case.toml"), &opts.resolved_case_toml)?;
         log::info!("plan:\n{}", plan(case)?);
     }
+    if case.scene == SceneKind::Form {
+        if let Some(stats) = form::run(case, world, &opts.out_dir)? {
+            write_scene_summary(case, world, opts, start, json!({ "realizations": stats }))?;
+        }
+        return Ok(());
+    }
+    if case.scene == SceneKind::Saos {
+        if let Some(fin) = saos::run(case, world, &opts.out_dir)? {
+            write_scene_summary(case, world, opts, start, fin)?;
+        }
+        return Ok(());
+    }
+    if case.scene == SceneKind::Shear && case.micro.is_some() {
+        if let Some(rs) = model_shear::run(case, world, &opts.out_dir)? {
+            let rate = setup::Schedule::<3>::from_case(case).max_rate();
+            let n = rs.len() as f64;
+            let sxy = rs.iter().map(|r| r.sxy).sum::<f64>() / n;
+            let err = if rs.len() > 1 {
+                (rs.iter().map(|r| (r.sxy - sxy).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+            } else {
+                rs[0].sxy_err
+            };
+            let fin = json!({
+                "sxy": sxy,
+                "sxy_stderr": err,
+                "polymer_viscosity": sxy / rate,
+                "polymer_viscosity_stderr": err / rate,
+                "shear_rate": rate,
+                "n1": rs.iter().map(|r| r.n1).sum::<f64>() / n,
+                "replica_results": rs,
+            });
+            write_scene_summary(case, world, opts, start, fin)?;
+        }
+        return Ok(());
+    }
     let results = crate::parallel::distribute(world, case.run.replicas, |r| match case.dim {
         2 => periodic::run_replica::<2>(case, r, world.rank(), &opts.out_dir),
         _ => periodic::run_replica::<3>(case, r, world.rank(), &opts.out_dir),
@@ -130,6 +168,32 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
     if let Some(results) = results {
         write_summary(case, opts, world, &results, start.elapsed().as_secs_f64())?;
     }
+    Ok(())
+}
+
+/// `summary.json` for scenes whose figures are already collected in `fin`.
+fn write_scene_summary(
+    case: &Case,
+    world: &World,
+    opts: &RunOptions,
+    start: Instant,
+    fin: serde_json::Value,
+) -> Result<()> {
+    let wall = start.elapsed().as_secs_f64();
+    let cost = fin["cost_particle_steps"].as_f64();
+    let summary = json!({
+        "scene": format!("{:?}", case.scene).to_lowercase(),
+        "version": env!("CARGO_PKG_VERSION"),
+        "dim": case.dim,
+        "ranks": world.size(),
+        "replicas": case.run.replicas,
+        "wall_seconds": wall,
+        "particle_steps": cost,
+        "particle_steps_per_second": cost.map(|c| c / wall),
+        "final": fin,
+    });
+    write_json(&opts.out_dir.join("summary.json"), &summary)?;
+    log::info!("done in {wall:.1} s; outputs in {}", opts.out_dir.display());
     Ok(())
 }
 

@@ -1,0 +1,96 @@
+//! Scene `shear` with a `[micro]` model: drive the model with the case's (piecewise
+//! constant) velocity gradient span by span, write `stress.csv` (the model's averaged
+//! deviatoric polymer stress, with its standard error), and report the polymer viscosity
+//! eta'_p = <sxy>/gamma_dot over the averaging window (the zero-shear value when the rate is
+//! small), which the coupling needs for alpha and beta.
+
+use super::setup::Schedule;
+use crate::io::output::{replica_file, Csv};
+use crate::io::Case;
+use crate::micro::registry;
+use crate::micro::stress::batch_mean_stderr;
+use crate::parallel::World;
+use crate::Result;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Spans per run for closed-form models (no internal step).
+const CLOSED_FORM_SPANS: f64 = 200.0;
+
+/// What one replica reports.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ModelShear {
+    /// Replica.
+    pub replica: usize,
+    /// Mean sxy over the averaging window.
+    #[serde(deserialize_with = "crate::io::output::nan_f64")]
+    pub sxy: f64,
+    /// Its standard error (batch means of the rows).
+    #[serde(deserialize_with = "crate::io::output::nan_f64")]
+    pub sxy_err: f64,
+    /// Mean N1 = sxx - syy over the window.
+    #[serde(deserialize_with = "crate::io::output::nan_f64")]
+    pub n1: f64,
+    /// Cost in particle-steps.
+    pub cost: u64,
+    /// Span length used.
+    pub span: f64,
+}
+
+/// Run every replica; rank 0 gets the results in replica order.
+pub fn run(case: &Case, world: &World, out: &Path) -> Result<Option<Vec<ModelShear>>> {
+    crate::parallel::distribute(world, case.run.replicas, |r| match case.dim {
+        2 => one::<2>(case, r, out),
+        _ => one::<3>(case, r, out),
+    })
+}
+
+fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> {
+    let mut model = registry::build::<D>(case, r as u64)?;
+    let schedule = Schedule::<D>::from_case(case);
+    let t_end = match (case.time.t_end, case.time.steps) {
+        (Some(t), _) => t,
+        (None, Some(n)) => n as f64 * case.time.dt.unwrap_or(model.dt()),
+        (None, None) => 0.0,
+    };
+    let span = if model.dt().is_finite() {
+        model.dt() * case.output.stress_every as f64
+    } else {
+        t_end / CLOSED_FORM_SPANS
+    };
+    let mut cols = vec!["time", "sxx", "syy", "sxy"];
+    if D == 3 {
+        cols.extend(["szz", "sxz", "syz"]);
+    }
+    cols.push("sxy_err");
+    let mut csv = Csv::create(&out.join(replica_file("stress", r)), &cols)?;
+    let c0 = model.cost();
+    let (mut t, mut sxy, mut n1) = (0.0, Vec::new(), Vec::new());
+    while t < t_end - 1e-12 * t_end {
+        let h = span.min(t_end - t);
+        let l = schedule.at(t + 0.5 * h);
+        let avg = model.advance(&l, h)?;
+        t += h;
+        let m = &avg.mean;
+        let mut row = vec![t, m[(0, 0)], m[(1, 1)], m[(0, 1)]];
+        if D == 3 {
+            row.extend([m[(2, 2)], m[(0, 2)], m[(1, 2)]]);
+        }
+        row.push(avg.stderr[(0, 1)]);
+        csv.row(&row)?;
+        if t - 0.5 * h >= case.time.t_average_from {
+            sxy.push(m[(0, 1)]);
+            n1.push(m[(0, 0)] - m[(1, 1)]);
+        }
+    }
+    csv.flush()?;
+    let (s, e) = batch_mean_stderr(&sxy, 20);
+    Ok(ModelShear {
+        replica: r,
+        sxy: s,
+        sxy_err: e,
+        n1: batch_mean_stderr(&n1, 20).0,
+        cost: model.cost() - c0,
+        span,
+    })
+}

@@ -1,0 +1,191 @@
+//! Scene `saos`: small-amplitude oscillatory shear of the case's micro model over a list of
+//! frequencies, every (frequency, realization) pair an independent task spread over the
+//! ranks. Each task starts from the same pristine realization (formed or loaded once per
+//! rank), so results do not depend on the rank layout. Writes `saos.csv`
+//! (`omega,g_storage,g_loss` plus uncertainties) and, when asked, an amplitude sweep.
+
+use crate::io::case::SaosSpec;
+use crate::io::output::Csv;
+use crate::io::Case;
+use crate::micro::model::{MicroModel, ModelState};
+use crate::micro::registry;
+use crate::micro::saos::{log_frequencies, oscillate};
+use crate::parallel::World;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// One fitted (frequency, amplitude, realization).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Fit {
+    /// Angular frequency.
+    pub omega: f64,
+    /// Strain amplitude.
+    pub gamma0: f64,
+    /// Realization (replica) index.
+    pub replica: usize,
+    /// G'.
+    pub g_storage: f64,
+    /// G''.
+    pub g_loss: f64,
+    /// Standard error of G' over cycles.
+    pub g_storage_err: f64,
+    /// Standard error of G'' over cycles.
+    pub g_loss_err: f64,
+    /// Micro particle-steps (or dumbbell-steps) spent.
+    pub cost: u64,
+}
+
+/// A combined point of `saos.csv`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Point {
+    /// Angular frequency.
+    pub omega: f64,
+    /// Mean G' over realizations.
+    pub g_storage: f64,
+    /// Mean G'' over realizations.
+    pub g_loss: f64,
+    /// Standard error of the mean G'.
+    pub g_storage_err: f64,
+    /// Standard error of the mean G''.
+    pub g_loss_err: f64,
+}
+
+/// The frequencies of a `[saos]` table.
+pub fn frequencies(s: &SaosSpec) -> Result<Vec<f64>> {
+    match (&s.omegas, s.omega_min, s.omega_max, s.n_omega) {
+        (Some(w), ..) => Ok(w.clone()),
+        (None, Some(lo), Some(hi), Some(n)) => Ok(log_frequencies(lo, hi, n)),
+        _ => Err(Error::case("saos.omegas", "give omegas or omega_min, omega_max, n_omega")),
+    }
+}
+
+/// Per-rank cache of pristine realizations: model and its initial state.
+struct Pristine<const D: usize> {
+    models: BTreeMap<usize, (Box<dyn MicroModel<D>>, ModelState)>,
+}
+
+impl<const D: usize> Pristine<D> {
+    fn fresh(&mut self, case: &Case, replica: usize) -> Result<&mut Box<dyn MicroModel<D>>> {
+        if !self.models.contains_key(&replica) {
+            let m = registry::build::<D>(case, replica as u64)?;
+            let st = m.save();
+            self.models.insert(replica, (m, st));
+        }
+        let (m, st) = self.models.get_mut(&replica).expect("just inserted");
+        m.restore(st)?;
+        Ok(m)
+    }
+}
+
+/// Run every task; rank 0 gets the fits in task order.
+fn fits<const D: usize>(case: &Case, world: &World, tasks: &[(f64, f64, usize)]) -> Result<Option<Vec<Fit>>> {
+    let s = case.saos.as_ref().ok_or_else(|| Error::case("saos", "scene `saos` needs [saos]"))?;
+    let mut cache = Pristine::<D> { models: BTreeMap::new() };
+    crate::parallel::distribute(world, tasks.len(), |t| {
+        let (omega, gamma0, replica) = tasks[t];
+        let model = cache.fresh(case, replica)?;
+        let c0 = model.cost();
+        let p = oscillate(model.as_mut(), gamma0, omega, s.transient_cycles, s.cycles, s.spans_per_cycle)?;
+        log::info!(
+            "omega {omega:.4e}, gamma0 {gamma0}, realization {replica}: G' = {:.5e} +- {:.1e}, G'' = {:.5e} +- {:.1e}",
+            p.g_storage,
+            p.g_storage_err,
+            p.g_loss,
+            p.g_loss_err
+        );
+        Ok(Fit {
+            omega,
+            gamma0,
+            replica,
+            g_storage: p.g_storage,
+            g_loss: p.g_loss,
+            g_storage_err: p.g_storage_err,
+            g_loss_err: p.g_loss_err,
+            cost: model.cost() - c0,
+        })
+    })
+}
+
+/// Mean over realizations; the error is the spread over realizations when there are
+/// several, else the fit's own error.
+fn combine(fits: &[Fit]) -> Point {
+    let n = fits.len() as f64;
+    let mean = |f: &dyn Fn(&Fit) -> f64| fits.iter().map(f).sum::<f64>() / n;
+    let sem = |f: &dyn Fn(&Fit) -> f64, own: &dyn Fn(&Fit) -> f64| {
+        if fits.len() > 1 {
+            let m = mean(f);
+            (fits.iter().map(|x| (f(x) - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+        } else {
+            own(&fits[0])
+        }
+    };
+    Point {
+        omega: fits[0].omega,
+        g_storage: mean(&|f| f.g_storage),
+        g_loss: mean(&|f| f.g_loss),
+        g_storage_err: sem(&|f| f.g_storage, &|f| f.g_storage_err),
+        g_loss_err: sem(&|f| f.g_loss, &|f| f.g_loss_err),
+    }
+}
+
+/// Run the scene; rank 0 returns the summary's `final` figures.
+pub fn run(case: &Case, world: &World, out: &Path) -> Result<Option<serde_json::Value>> {
+    match case.dim {
+        2 => run_dim::<2>(case, world, out),
+        _ => run_dim::<3>(case, world, out),
+    }
+}
+
+fn run_dim<const D: usize>(case: &Case, world: &World, out: &Path) -> Result<Option<serde_json::Value>> {
+    let s = case.saos.as_ref().ok_or_else(|| Error::case("saos", "scene `saos` needs [saos]"))?;
+    let omegas = frequencies(s)?;
+    let reps = case.run.replicas;
+    let top = omegas.iter().cloned().fold(f64::MIN, f64::max);
+    let mut tasks: Vec<(f64, f64, usize)> = Vec::new();
+    for &w in &omegas {
+        tasks.extend((0..reps).map(|r| (w, s.gamma0, r)));
+    }
+    let amplitudes = s.amplitudes.clone().unwrap_or_default();
+    for &g in &amplitudes {
+        tasks.extend((0..reps).map(|r| (top, g, r)));
+    }
+    let Some(all) = fits::<D>(case, world, &tasks)? else {
+        return Ok(None);
+    };
+    let (main, sweep) = all.split_at(omegas.len() * reps);
+    let mut csv = Csv::create(
+        &out.join("saos.csv"),
+        &["omega", "g_storage", "g_loss", "g_storage_err", "g_loss_err", "realizations"],
+    )?;
+    let points: Vec<Point> = main.chunks(reps).map(combine).collect();
+    for p in &points {
+        csv.row(&[p.omega, p.g_storage, p.g_loss, p.g_storage_err, p.g_loss_err, reps as f64])?;
+    }
+    csv.flush()?;
+    let mut fin = serde_json::json!({
+        "points": points,
+        "cost_particle_steps": all.iter().map(|f| f.cost).sum::<u64>(),
+    });
+    if !amplitudes.is_empty() {
+        let sweep_points: Vec<Point> = sweep.chunks(reps).map(combine).collect();
+        let g_ref = sweep_points[0].g_storage;
+        let rel: Vec<f64> = sweep_points.iter().map(|p| p.g_storage / g_ref - 1.0).collect();
+        let linear = rel.iter().all(|r| r.abs() <= LINEAR_TOLERANCE);
+        fin["amplitude_sweep"] = serde_json::json!({
+            "omega": top,
+            "amplitudes": amplitudes,
+            "g_storage": sweep_points.iter().map(|p| p.g_storage).collect::<Vec<_>>(),
+            "relative_change": rel,
+            "linear": linear,
+            "tolerance": LINEAR_TOLERANCE,
+        });
+        log::info!("amplitude sweep at omega {top}: G' changes by {rel:?} -> linear = {linear}");
+    }
+    Ok(Some(fin))
+}
+
+/// G' may change by this much across the amplitude sweep for the response to count as
+/// linear.
+pub const LINEAR_TOLERANCE: f64 = 0.1;
