@@ -53,6 +53,45 @@ fn full_case() -> Case {
             progress_seconds: 1.0,
         },
         run: RunSpec { replicas: 2 },
+        micro: Some(MicroSpec {
+            model: ModelKind::Network,
+            oldroyd_b: Some(OldroydBSpec {
+                eta_p: 1.0,
+                lambda: 2.0,
+            }),
+            dumbbell: Some(DumbbellSpec {
+                count: 100,
+                eta_p: 1.0,
+                lambda: 2.0,
+                kbt: 1.0,
+                spring: SpringKind::FeneP,
+                b: 20.0,
+                dt: Some(0.01),
+            }),
+            network: Some(NetworkSpec {
+                phi_gel: 0.5,
+                c_d: 4,
+                k_s: 10.0,
+                r0: 1.0,
+                r_c: 1.5,
+                capture: Some(1.2),
+                target_bonds_per_gel: Some(3.0),
+                equilibration_time: 1.0,
+                formation_time: 10.0,
+                load: Some("runs/form/network-r{r}.json".to_string()),
+            }),
+        }),
+        saos: Some(SaosSpec {
+            gamma0: 0.1,
+            omegas: Some(vec![0.1, 1.0]),
+            omega_min: Some(0.1),
+            omega_max: Some(10.0),
+            n_omega: Some(5),
+            cycles: 3,
+            transient_cycles: 1,
+            spans_per_cycle: 20,
+            amplitudes: Some(vec![0.01, 0.1]),
+        }),
     }
 }
 
@@ -136,7 +175,14 @@ fn a_fully_populated_case_passes_the_schema_check_and_round_trips() {
 
 #[test]
 fn reference_defaults_are_the_serde_defaults() {
-    let minimal = "scene = \"equilibrium\"\n[box]\ncells = [8, 8, 8]\n[time]\nsteps = 1\n";
+    // Every optional table present with only its required keys, so each optional key
+    // takes its serde default (the tables need not be consistent: no value check here).
+    let minimal = "scene = \"equilibrium\"\n[box]\ncells = [8, 8, 8]\n[time]\nsteps = 1\n\
+                   [micro]\nmodel = \"none\"\n\
+                   [micro.oldroyd_b]\neta_p = 1.0\nlambda = 1.0\n\
+                   [micro.dumbbell]\neta_p = 1.0\nlambda = 1.0\n\
+                   [micro.network]\nphi_gel = 0.5\nc_d = 4\nk_s = 10.0\nr_c = 1.5\n\
+                   [saos]\n";
     let case: Case = toml::from_str(minimal).unwrap();
     let table = Table::try_from(&case).unwrap();
     let lookup = |path: &str| -> Option<Value> {
@@ -170,6 +216,11 @@ const STRUCT_SECTIONS: &[(&str, &str)] = &[
     ("FlowSegment", "flow.segments[]"),
     ("OutputSpec", "output"),
     ("RunSpec", "run"),
+    ("MicroSpec", "micro"),
+    ("OldroydBSpec", "micro.oldroyd_b"),
+    ("DumbbellSpec", "micro.dumbbell"),
+    ("NetworkSpec", "micro.network"),
+    ("SaosSpec", "saos"),
 ];
 
 /// (dotted path, doc comment) of every field of the case structs, read from case.rs.

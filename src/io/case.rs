@@ -31,6 +31,7 @@ pub struct Case {
     #[serde(default)]
     pub sdpd: SdpdSpec,
     /// Time stepping and run length.
+    #[serde(default)]
     pub time: TimeSpec,
     /// Imposed velocity gradient (scene `shear`).
     #[serde(default)]
@@ -41,7 +42,8 @@ pub struct Case {
     /// Replicas and MPI distribution.
     #[serde(default)]
     pub run: RunSpec,
-    /// The micro model driven by `shear` and `saos` (absent: the plain SDPD box itself).
+    /// The micro model driven by `shear` and `saos` and formed by `form` (absent: the plain
+    /// SDPD box itself).
     #[serde(default)]
     pub micro: Option<MicroSpec>,
     /// Oscillatory shear (scene `saos`).
@@ -263,7 +265,9 @@ pub struct SdpdSpec {
     pub p_background: f64,
 }
 
-/// Time stepping. Exactly one of `steps` and `t_end`.
+/// Time stepping. Exactly one of `steps` and `t_end` for scenes `equilibrium` and `shear`;
+/// neither for `saos` and `form` (their run length comes from `[saos]` / the formation
+/// times). The table may be left out for `saos` and `form`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
@@ -404,6 +408,19 @@ impl Default for SdpdSpec {
             c: default_c(),
             rho0: None,
             p_background: 0.0,
+        }
+    }
+}
+
+impl Default for TimeSpec {
+    fn default() -> Self {
+        TimeSpec {
+            dt: None,
+            dt_factor: 1.0,
+            allow_dt_above_limit: false,
+            steps: None,
+            t_end: None,
+            t_average_from: 0.0,
         }
     }
 }

@@ -21,8 +21,12 @@ pub enum KeyType {
     Bool,
     /// A string naming one of a fixed set of choices.
     Choice(&'static [&'static str]),
+    /// Free text (a path, a name).
+    Str,
     /// An array of non-negative integers.
     UIntArray,
+    /// An array of numbers, stored as `f64`.
+    FloatArray,
     /// An array of arrays of numbers (a D x D matrix, row by row).
     Matrix,
 }
@@ -34,8 +38,9 @@ impl KeyType {
             KeyType::Float => "float",
             KeyType::UInt => "integer",
             KeyType::Bool => "bool",
-            KeyType::Choice(_) => "string",
+            KeyType::Choice(_) | KeyType::Str => "string",
             KeyType::UIntArray => "array of integers",
+            KeyType::FloatArray => "array of floats",
             KeyType::Matrix => "D x D array of floats",
         }
     }
@@ -88,7 +93,7 @@ pub const SECTIONS: &[SectionDoc] = &[
     },
     SectionDoc {
         path: "time",
-        required: true,
+        required: false,
         array: false,
         doc: "Time stepping and run length.",
     },
@@ -117,12 +122,47 @@ pub const SECTIONS: &[SectionDoc] = &[
         array: false,
         doc: "Replicas and MPI distribution.",
     },
+    SectionDoc {
+        path: "micro",
+        required: false,
+        array: false,
+        doc: "The micro model driven by `shear` and `saos` and formed by `form` (absent: the \
+              plain SDPD box itself).",
+    },
+    SectionDoc {
+        path: "micro.oldroyd_b",
+        required: false,
+        array: false,
+        doc: "Oldroyd-B parameters (model `oldroyd_b`).",
+    },
+    SectionDoc {
+        path: "micro.dumbbell",
+        required: false,
+        array: false,
+        doc: "Dumbbell parameters (model `dumbbell`).",
+    },
+    SectionDoc {
+        path: "micro.network",
+        required: false,
+        array: false,
+        doc: "Network parameters (model `network`; the SDPD medium is [box] and [sdpd]).",
+    },
+    SectionDoc {
+        path: "saos",
+        required: false,
+        array: false,
+        doc: "Oscillatory shear (scene `saos`).",
+    },
 ];
 
 /// Scene names accepted by `scene`.
-pub const SCENES: &[&str] = &["equilibrium", "shear"];
+pub const SCENES: &[&str] = &["equilibrium", "shear", "saos", "form"];
 /// Kernel names accepted by `sdpd.kernel`.
 pub const KERNELS: &[&str] = &["lucy", "wendland_c2"];
+/// Micro model names accepted by `micro.model`.
+pub const MODELS: &[&str] = &["none", "oldroyd_b", "dumbbell", "network"];
+/// Spring laws accepted by `micro.dumbbell.spring`.
+pub const SPRINGS: &[&str] = &["hookean", "fene_p", "fene"];
 
 const fn key(
     path: &'static str,
@@ -165,8 +205,8 @@ pub const KEYS: &[KeyDoc] = &[
     required(
         "scene",
         Choice(SCENES),
-        "`equilibrium`, `shear`",
-        "Which scene to run: `equilibrium` or `shear`.",
+        "`equilibrium`, `shear`, `saos`, `form`",
+        "Which scene to run: `equilibrium`, `shear`, `saos` or `form`.",
     ),
     key(
         "dim",
@@ -286,14 +326,16 @@ pub const KEYS: &[KeyDoc] = &[
         "time.steps",
         UInt,
         None,
-        ">= 1; exactly one of `steps`, `t_end`",
+        ">= 1; exactly one of `steps`, `t_end` for scenes `equilibrium`, `shear`; neither for \
+         `saos`, `form`",
         "Number of steps.",
     ),
     key(
         "time.t_end",
         Float,
         None,
-        "> 0; exactly one of `steps`, `t_end`",
+        "> 0; exactly one of `steps`, `t_end` for scenes `equilibrium`, `shear`; neither for \
+         `saos`, `form`",
         "Simulated end time [time] (steps = ceil(t_end/dt)).",
     ),
     key(
@@ -360,6 +402,208 @@ pub const KEYS: &[KeyDoc] = &[
         Some("1"),
         "1 to 10000",
         "Independent replicas of the box (own random streams), spread over the ranks.",
+    ),
+    // [micro]
+    required(
+        "micro.model",
+        Choice(MODELS),
+        "`none`, `oldroyd_b`, `dumbbell`, `network`; the model's own table must be given \
+         (none for `none`), no other",
+        "Model name: `none`, `oldroyd_b`, `dumbbell` or `network`.",
+    ),
+    // [micro.oldroyd_b]
+    required(
+        "micro.oldroyd_b.eta_p",
+        Float,
+        "> 0",
+        "Polymer viscosity eta_p [viscosity].",
+    ),
+    required(
+        "micro.oldroyd_b.lambda",
+        Float,
+        "> 0",
+        "Relaxation time lambda [time].",
+    ),
+    // [micro.dumbbell]
+    key(
+        "micro.dumbbell.count",
+        UInt,
+        Some("2000"),
+        "1 to 10000000",
+        "Dumbbells in the ensemble.",
+    ),
+    required(
+        "micro.dumbbell.eta_p",
+        Float,
+        "> 0",
+        "Polymer viscosity eta_p = n kBT lambda [viscosity].",
+    ),
+    required(
+        "micro.dumbbell.lambda",
+        Float,
+        "> 0",
+        "Relaxation time lambda = zeta/(4H) [time].",
+    ),
+    key(
+        "micro.dumbbell.kbt",
+        Float,
+        Some("1.0"),
+        "> 0",
+        "Thermal energy kBT [energy].",
+    ),
+    key(
+        "micro.dumbbell.spring",
+        Choice(SPRINGS),
+        Some("\"hookean\""),
+        "`hookean`, `fene_p`, `fene`",
+        "Spring law.",
+    ),
+    key(
+        "micro.dumbbell.b",
+        Float,
+        Some("50.0"),
+        "> 0; >= 3 for `fene_p` and `fene`",
+        "FENE extensibility b = H Q0^2 / kBT (FENE and FENE-P only).",
+    ),
+    key(
+        "micro.dumbbell.dt",
+        Float,
+        None,
+        "> 0 and < lambda/2",
+        "Time step [time]; absent: lambda/100.",
+    ),
+    // [micro.network]
+    required(
+        "micro.network.phi_gel",
+        Float,
+        "[0, 1]",
+        "Gel fraction phi_gel = N_G / N, in [0, 1].",
+    ),
+    required(
+        "micro.network.c_d",
+        UInt,
+        "1 to 12",
+        "Crosslinking degree c_d: most bonds per gel particle.",
+    ),
+    required(
+        "micro.network.k_s",
+        Float,
+        "> 0",
+        "Morse bond strength K_s [energy].",
+    ),
+    key(
+        "micro.network.r0",
+        Float,
+        Some("1.0"),
+        "> 0",
+        "Morse equilibrium length r0 [length].",
+    ),
+    required(
+        "micro.network.r_c",
+        Float,
+        "> 1; r_c x r0 < half the smallest box width",
+        "Bond-breaking distance r_c in units of r0 (> 1).",
+    ),
+    key(
+        "micro.network.capture",
+        Float,
+        None,
+        "> 0 and <= r_c x r0",
+        "Capture distance for bonding during formation [length]; absent: r0.",
+    ),
+    key(
+        "micro.network.target_bonds_per_gel",
+        Float,
+        None,
+        "[0, c_d]",
+        "Formation stops at this mean number of bonds per gel particle; absent: c_d.",
+    ),
+    key(
+        "micro.network.equilibration_time",
+        Float,
+        Some("5.0"),
+        ">= 0",
+        "Fluid equilibration before bonding starts [time].",
+    ),
+    key(
+        "micro.network.formation_time",
+        Float,
+        Some("50.0"),
+        ">= 0",
+        "Longest formation time [time].",
+    ),
+    key(
+        "micro.network.load",
+        Str,
+        None,
+        "non-empty path; not with scene `form`",
+        "Load a saved realization instead of forming one; `{r}` is replaced by the replica \
+         index (e.g. `runs/form/network-r{r}.json`).",
+    ),
+    // [saos]
+    key(
+        "saos.gamma0",
+        Float,
+        Some("0.05"),
+        "(0, 10]",
+        "Strain amplitude gamma0.",
+    ),
+    key(
+        "saos.omegas",
+        FloatArray,
+        None,
+        "non-empty, each > 0; exactly one of `omegas` and the range \
+         `omega_min`, `omega_max`, `n_omega`",
+        "Angular frequencies [1/time]; alternatively omega_min, omega_max, n_omega.",
+    ),
+    key(
+        "saos.omega_min",
+        Float,
+        None,
+        "> 0; together with `omega_max`, `n_omega`",
+        "Lowest frequency of a log range [1/time].",
+    ),
+    key(
+        "saos.omega_max",
+        Float,
+        None,
+        "> `omega_min`; together with `omega_min`, `n_omega`",
+        "Highest frequency of a log range [1/time].",
+    ),
+    key(
+        "saos.n_omega",
+        UInt,
+        None,
+        ">= 1; together with `omega_min`, `omega_max`",
+        "Frequencies in the log range.",
+    ),
+    key(
+        "saos.cycles",
+        UInt,
+        Some("4"),
+        ">= 1",
+        "Measured cycles per frequency.",
+    ),
+    key(
+        "saos.transient_cycles",
+        UInt,
+        Some("1"),
+        ">= 0",
+        "Cycles discarded as transient before measuring.",
+    ),
+    key(
+        "saos.spans_per_cycle",
+        UInt,
+        Some("50"),
+        ">= 8",
+        "Spans (stress samples) per cycle.",
+    ),
+    key(
+        "saos.amplitudes",
+        FloatArray,
+        None,
+        "non-empty, each in (0, 10]",
+        "Optional strain amplitudes of a linearity check at the highest frequency.",
     ),
 ];
 

@@ -174,6 +174,19 @@ fn check_type(key: &str, ty: KeyType, v: &Value) -> Result<()> {
                 other,
             )),
         },
+        KeyType::Str => match v {
+            Value::String(_) => Ok(()),
+            other => Err(wrong_type(key, "a string", other)),
+        },
+        KeyType::FloatArray => {
+            let Value::Array(items) = v else {
+                return Err(wrong_type(key, "an array of numbers", v));
+            };
+            items
+                .iter()
+                .enumerate()
+                .try_for_each(|(i, x)| check_number(&format!("{key}[{i}]"), x))
+        }
         KeyType::UIntArray => {
             let Value::Array(items) = v else {
                 return Err(wrong_type(key, "an array of integers", v));
