@@ -318,3 +318,45 @@ fn resolved_case_loads_back_to_the_same_case() {
     assert_eq!(again, case);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Valid cases for the new scenes pass the schema and value checks (`--check` also needs
+/// `scene::plan`, which is tested in `tests/bad_input.rs`).
+#[test]
+fn saos_form_and_shear_with_micro_validate() {
+    let cases = [
+        (
+            "saos, explicit frequencies, no [time]",
+            "scene = \"saos\"\ndim = 2\n[box]\ncells = [8, 8]\n\
+             [micro]\nmodel = \"oldroyd_b\"\n[micro.oldroyd_b]\neta_p = 1.0\nlambda = 1.0\n\
+             [saos]\nomegas = [0.1, 1.0]\namplitudes = [0.01, 0.1]\n",
+        ),
+        (
+            "saos, log range, dumbbells, dt given",
+            "scene = \"saos\"\ndim = 2\n[box]\ncells = [8, 8]\n[time]\ndt = 0.01\n\
+             [micro]\nmodel = \"dumbbell\"\n[micro.dumbbell]\neta_p = 1.0\nlambda = 1.0\n\
+             spring = \"fene_p\"\nb = 10\n\
+             [saos]\nomega_min = 0.1\nomega_max = 10.0\nn_omega = 5\n",
+        ),
+        (
+            "form",
+            "scene = \"form\"\ndim = 2\n[box]\ncells = [8, 8]\n\
+             [micro]\nmodel = \"network\"\n[micro.network]\nphi_gel = 0.5\nc_d = 4\n\
+             k_s = 10.0\nr_c = 1.5\ncapture = 1.2\ntarget_bonds_per_gel = 3.0\n",
+        ),
+        (
+            "shear with a loaded network",
+            "scene = \"shear\"\ndim = 2\n[box]\ncells = [8, 8]\n[time]\nsteps = 10\n\
+             [flow]\nshear_rate = 0.1\n\
+             [micro]\nmodel = \"network\"\n[micro.network]\nphi_gel = 0.5\nc_d = 4\n\
+             k_s = 10.0\nr_c = 1.5\nload = \"runs/form/network-r{r}.json\"\n",
+        ),
+    ];
+    for (name, text) in cases {
+        let case = lhmm::io::case_from_str(text, name)
+            .unwrap_or_else(|e| panic!("{name}: valid case rejected: {e}"));
+        let resolved = lhmm::io::resolved_toml(&case).unwrap();
+        let again = lhmm::io::case_from_str(&resolved, name)
+            .unwrap_or_else(|e| panic!("{name}: resolved case rejected: {e}\n{resolved}"));
+        assert_eq!(again, case, "{name}");
+    }
+}

@@ -47,12 +47,25 @@ pub fn case_from_table(table: Table) -> Result<Case> {
         Error::case("case", e.to_string().trim().to_string())
     })?;
     case.validate()?;
-    if case.scene == case::SceneKind::Equilibrium
-        && (case.flow.shear_rate.is_some()
-            || case.flow.gradient.is_some()
-            || !case.flow.segments.is_empty())
-    {
-        log::warn!("scene `equilibrium` ignores the [flow] table");
+    let flow_given = case.flow.shear_rate.is_some()
+        || case.flow.gradient.is_some()
+        || !case.flow.segments.is_empty();
+    match case.scene {
+        case::SceneKind::Equilibrium => {
+            if flow_given {
+                log::warn!("scene `equilibrium` ignores the [flow] table");
+            }
+            if case.micro.is_some() {
+                log::warn!("scene `equilibrium` ignores the [micro] table");
+            }
+        }
+        case::SceneKind::Saos if flow_given => {
+            log::warn!("scene `saos` ignores the [flow] table (the flow comes from [saos])");
+        }
+        case::SceneKind::Form if flow_given => {
+            log::warn!("scene `form` ignores the [flow] table");
+        }
+        _ => {}
     }
     Ok(case)
 }

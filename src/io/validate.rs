@@ -2,7 +2,10 @@
 //! wrong types, unknown names, missing keys — each error names the dotted key), then the
 //! typed [`Case`] value by value ([`Case::validate`]).
 
-use super::case::{Case, FlowSegment, SceneKind};
+use super::case::{
+    Case, DumbbellSpec, FlowSegment, MicroSpec, ModelKind, NetworkSpec, OldroydBSpec, SaosSpec,
+    SceneKind, SpringKind,
+};
 use super::reference::{self, KeyType};
 use crate::{Error, Result};
 use toml::{Table, Value};
@@ -265,6 +268,39 @@ fn in_half_open(key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
     }
 }
 
+/// `lo <= v <= hi` for floats.
+fn in_closed(key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    finite(key, v)?;
+    if v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(Error::case(
+            key,
+            format!("must be in [{lo}, {hi}], got {v}"),
+        ))
+    }
+}
+
+/// The name of a scene as written in a case file.
+fn scene_name(s: SceneKind) -> &'static str {
+    match s {
+        SceneKind::Equilibrium => "equilibrium",
+        SceneKind::Shear => "shear",
+        SceneKind::Saos => "saos",
+        SceneKind::Form => "form",
+    }
+}
+
+/// The name of a micro model as written in a case file.
+fn model_name(m: ModelKind) -> &'static str {
+    match m {
+        ModelKind::None => "none",
+        ModelKind::OldroydB => "oldroyd_b",
+        ModelKind::Dumbbell => "dumbbell",
+        ModelKind::Network => "network",
+    }
+}
+
 /// `lo <= v <= hi` for integers.
 fn in_range<T: PartialOrd + std::fmt::Display>(key: &str, v: T, lo: T, hi: T) -> Result<()> {
     if v >= lo && v <= hi {
@@ -330,6 +366,13 @@ impl Case {
         self.validate_sdpd()?;
         self.validate_time()?;
         self.validate_flow()?;
+        self.validate_scene()?;
+        if let Some(m) = &self.micro {
+            self.validate_micro(m)?;
+        }
+        if let Some(saos) = &self.saos {
+            validate_saos(saos)?;
+        }
         let o = &self.output;
         at_least_one("output.thermo_every", o.thermo_every)?;
         at_least_one("output.stress_every", o.stress_every)?;
@@ -411,6 +454,33 @@ impl Case {
             positive("time.dt", dt)?;
         }
         in_half_open("time.dt_factor", t.dt_factor, 0.0, 1.0)?;
+        let source = match self.scene {
+            SceneKind::Equilibrium | SceneKind::Shear => None,
+            SceneKind::Saos => Some("[saos] (cycles and transient_cycles per frequency)"),
+            SceneKind::Form => {
+                Some("the formation times (micro.network.equilibration_time + formation_time)")
+            }
+        };
+        if let Some(source) = source {
+            let scene = scene_name(self.scene);
+            for (k, given) in [
+                ("time.steps", t.steps.is_some()),
+                ("time.t_end", t.t_end.is_some()),
+            ] {
+                if given {
+                    return Err(Error::case(
+                        k,
+                        format!(
+                            "scene `{scene}` takes its run length from {source}; \
+                             remove `{k}` (only time.dt, time.dt_factor and \
+                             time.allow_dt_above_limit apply)"
+                        ),
+                    ));
+                }
+            }
+            non_negative("time.t_average_from", t.t_average_from)?;
+            return Ok(());
+        }
         let length = match (t.steps, t.t_end) {
             (Some(_), Some(_)) => {
                 return Err(Error::case(
@@ -492,4 +562,317 @@ impl Case {
         }
         Ok(())
     }
+
+    /// Which tables each scene needs or refuses.
+    fn validate_scene(&self) -> Result<()> {
+        let scene = scene_name(self.scene);
+        if self.saos.is_some() && self.scene != SceneKind::Saos {
+            return Err(Error::case(
+                "saos",
+                format!("[saos] is given but scene is `{scene}`; [saos] is only for scene `saos`"),
+            ));
+        }
+        match self.scene {
+            SceneKind::Saos => {
+                if self.saos.is_none() {
+                    return Err(Error::case(
+                        "saos",
+                        "scene `saos` needs a [saos] table: gamma0 and the frequencies \
+                         (saos.omegas, or saos.omega_min, saos.omega_max, saos.n_omega)",
+                    ));
+                }
+                if self.micro.is_none() {
+                    return Err(Error::case(
+                        "micro",
+                        "scene `saos` needs a [micro] table naming the model whose G', G'' \
+                         are measured (micro.model = \"none\", \"oldroyd_b\", \"dumbbell\" \
+                         or \"network\")",
+                    ));
+                }
+            }
+            SceneKind::Form => match &self.micro {
+                None => {
+                    return Err(Error::case(
+                        "micro",
+                        "scene `form` forms network realizations: it needs [micro] with \
+                         micro.model = \"network\" and a [micro.network] table",
+                    ))
+                }
+                Some(m) if m.model != ModelKind::Network => {
+                    return Err(Error::case(
+                        "micro.model",
+                        format!(
+                            "scene `form` forms network realizations: it needs \
+                             micro.model = \"network\", got `{}`",
+                            model_name(m.model)
+                        ),
+                    ))
+                }
+                Some(m) => {
+                    if m.network.as_ref().is_some_and(|n| n.load.is_some()) {
+                        return Err(Error::case(
+                            "micro.network.load",
+                            "scene `form` forms and saves realizations; `load` (use a saved \
+                             one) is for the scenes `shear` and `saos`",
+                        ));
+                    }
+                }
+            },
+            SceneKind::Equilibrium | SceneKind::Shear => {}
+        }
+        Ok(())
+    }
+
+    fn validate_micro(&self, m: &MicroSpec) -> Result<()> {
+        let model = model_name(m.model);
+        let tables = [
+            ("oldroyd_b", m.oldroyd_b.is_some()),
+            ("dumbbell", m.dumbbell.is_some()),
+            ("network", m.network.is_some()),
+        ];
+        for (name, given) in tables {
+            if given && name != model {
+                return Err(Error::case(
+                    format!("micro.{name}"),
+                    format!(
+                        "`micro.{name}` is given but micro.model is `{model}`; remove \
+                         [micro.{name}] or set micro.model = \"{name}\""
+                    ),
+                ));
+            }
+        }
+        let missing = |needs: &str| {
+            Error::case(
+                format!("micro.{model}"),
+                format!("micro.model = \"{model}\" needs a [micro.{model}] table with {needs}"),
+            )
+        };
+        match m.model {
+            ModelKind::None => Ok(()),
+            ModelKind::OldroydB => {
+                let o = m
+                    .oldroyd_b
+                    .as_ref()
+                    .ok_or_else(|| missing("eta_p, lambda"))?;
+                validate_oldroyd_b(o)
+            }
+            ModelKind::Dumbbell => {
+                let d = m
+                    .dumbbell
+                    .as_ref()
+                    .ok_or_else(|| missing("eta_p, lambda"))?;
+                validate_dumbbell(d)
+            }
+            ModelKind::Network => {
+                let n = m
+                    .network
+                    .as_ref()
+                    .ok_or_else(|| missing("phi_gel, c_d, k_s, r_c"))?;
+                self.validate_network(n)
+            }
+        }
+    }
+
+    fn validate_network(&self, n: &NetworkSpec) -> Result<()> {
+        in_closed("micro.network.phi_gel", n.phi_gel, 0.0, 1.0)?;
+        in_range("micro.network.c_d", n.c_d, 1, 12)?;
+        positive("micro.network.k_s", n.k_s)?;
+        positive("micro.network.r0", n.r0)?;
+        finite("micro.network.r_c", n.r_c)?;
+        if n.r_c <= 1.0 {
+            return Err(Error::case(
+                "micro.network.r_c",
+                format!("r_c is in units of r0 and must exceed 1, got {}", n.r_c),
+            ));
+        }
+        let r_break = n.r_c * n.r0;
+        let b = &self.box_;
+        let min_width = b
+            .cells
+            .iter()
+            .map(|&c| c as f64 * b.spacing)
+            .fold(f64::INFINITY, f64::min);
+        if r_break >= 0.5 * min_width {
+            return Err(Error::case(
+                "micro.network.r_c",
+                format!(
+                    "the bond-breaking length r_c x r0 = {} x {} = {r_break} must be < half the \
+                     smallest box width ({min_width} / 2 = {}), so a bond never spans two \
+                     periodic images; increase box.cells or decrease micro.network.r_c",
+                    n.r_c,
+                    n.r0,
+                    0.5 * min_width
+                ),
+            ));
+        }
+        if let Some(capture) = n.capture {
+            positive("micro.network.capture", capture)?;
+            if capture > r_break {
+                return Err(Error::case(
+                    "micro.network.capture",
+                    format!(
+                        "must be <= r_c x r0 = {r_break}, got {capture}; bonds captured beyond \
+                         the breaking length would be born broken"
+                    ),
+                ));
+            }
+        }
+        if let Some(target) = n.target_bonds_per_gel {
+            in_closed(
+                "micro.network.target_bonds_per_gel",
+                target,
+                0.0,
+                n.c_d as f64,
+            )?;
+        }
+        non_negative("micro.network.equilibration_time", n.equilibration_time)?;
+        non_negative("micro.network.formation_time", n.formation_time)?;
+        if let Some(load) = &n.load {
+            if load.trim().is_empty() {
+                return Err(Error::case(
+                    "micro.network.load",
+                    "must be a non-empty path (e.g. \"runs/form/network-r{r}.json\"), got \"\"",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn validate_oldroyd_b(o: &OldroydBSpec) -> Result<()> {
+    positive("micro.oldroyd_b.eta_p", o.eta_p)?;
+    positive("micro.oldroyd_b.lambda", o.lambda)?;
+    Ok(())
+}
+
+fn validate_dumbbell(d: &DumbbellSpec) -> Result<()> {
+    in_range("micro.dumbbell.count", d.count, 1, 10_000_000)?;
+    positive("micro.dumbbell.eta_p", d.eta_p)?;
+    positive("micro.dumbbell.lambda", d.lambda)?;
+    positive("micro.dumbbell.kbt", d.kbt)?;
+    positive("micro.dumbbell.b", d.b)?;
+    let spring = match d.spring {
+        SpringKind::Hookean => None,
+        SpringKind::FeneP => Some("fene_p"),
+        SpringKind::Fene => Some("fene"),
+    };
+    if let Some(spring) = spring {
+        if d.b < 3.0 {
+            return Err(Error::case(
+                "micro.dumbbell.b",
+                format!(
+                    "must be >= 3 for spring `{spring}`, got {}; b = H Q0^2 / kBT <= 2 leaves the \
+                     spring no room to fluctuate",
+                    d.b
+                ),
+            ));
+        }
+    }
+    if let Some(dt) = d.dt {
+        positive("micro.dumbbell.dt", dt)?;
+        if dt >= 0.5 * d.lambda {
+            return Err(Error::case(
+                "micro.dumbbell.dt",
+                format!(
+                    "must be < lambda/2 = {} (micro.dumbbell.lambda = {}), got {dt}",
+                    0.5 * d.lambda,
+                    d.lambda
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A strain amplitude in (0, 10].
+fn amplitude(key: &str, v: f64) -> Result<()> {
+    in_half_open(key, v, 0.0, 10.0)
+}
+
+fn validate_saos(s: &SaosSpec) -> Result<()> {
+    amplitude("saos.gamma0", s.gamma0)?;
+    let range = [
+        ("saos.omega_min", s.omega_min.is_some()),
+        ("saos.omega_max", s.omega_max.is_some()),
+        ("saos.n_omega", s.n_omega.is_some()),
+    ];
+    let range_given: Vec<&str> = range.iter().filter(|(_, g)| *g).map(|(k, _)| *k).collect();
+    match &s.omegas {
+        Some(_) if !range_given.is_empty() => {
+            return Err(Error::case(
+                "saos.omegas",
+                format!(
+                    "give either saos.omegas or the range saos.omega_min, saos.omega_max, \
+                     saos.n_omega, not both (got saos.omegas and {})",
+                    range_given.join(", ")
+                ),
+            ))
+        }
+        Some(omegas) => {
+            if omegas.is_empty() {
+                return Err(Error::case(
+                    "saos.omegas",
+                    "must list at least one frequency (each > 0), got []",
+                ));
+            }
+            for (i, &w) in omegas.iter().enumerate() {
+                positive(&format!("saos.omegas[{i}]"), w)?;
+            }
+        }
+        None if range_given.is_empty() => {
+            return Err(Error::case(
+                "saos.omegas",
+                "no frequencies: give saos.omegas = [...] (each > 0) or the log range \
+                 saos.omega_min, saos.omega_max, saos.n_omega",
+            ))
+        }
+        None => {
+            if let Some((k, _)) = range.iter().find(|(_, g)| !*g) {
+                return Err(Error::case(
+                    *k,
+                    format!(
+                        "the log range needs all of saos.omega_min, saos.omega_max, \
+                         saos.n_omega; `{k}` is missing (got {})",
+                        range_given.join(", ")
+                    ),
+                ));
+            }
+            let (lo, hi, n) = (
+                s.omega_min.unwrap_or_default(),
+                s.omega_max.unwrap_or_default(),
+                s.n_omega.unwrap_or_default(),
+            );
+            positive("saos.omega_min", lo)?;
+            finite("saos.omega_max", hi)?;
+            if hi <= lo {
+                return Err(Error::case(
+                    "saos.omega_max",
+                    format!("must be > saos.omega_min = {lo}, got {hi}"),
+                ));
+            }
+            at_least_one("saos.n_omega", n as u64)?;
+        }
+    }
+    at_least_one("saos.cycles", s.cycles as u64)?;
+    if s.spans_per_cycle < 8 {
+        return Err(Error::case(
+            "saos.spans_per_cycle",
+            format!(
+                "must be >= 8 (stress samples per cycle to fit G', G''), got {}",
+                s.spans_per_cycle
+            ),
+        ));
+    }
+    if let Some(amps) = &s.amplitudes {
+        if amps.is_empty() {
+            return Err(Error::case(
+                "saos.amplitudes",
+                "must list at least one strain amplitude (each in (0, 10]) if given, got []",
+            ));
+        }
+        for (i, &a) in amps.iter().enumerate() {
+            amplitude(&format!("saos.amplitudes[{i}]"), a)?;
+        }
+    }
+    Ok(())
 }
