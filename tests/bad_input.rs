@@ -324,3 +324,311 @@ fn dt_above_stability_limit() {
     let out = run_case(&base_with("dt = 0.01", "dt = 10.0"), &[]);
     assert_rejected(&out, &["time.dt"]);
 }
+
+// ---------------------------------------------------------------------------------------
+// Micro models, scenes `saos` and `form`.
+// ---------------------------------------------------------------------------------------
+
+/// A valid `saos` case (Oldroyd-B, explicit frequencies, no run length).
+const SAOS: &str = r#"scene = "saos"
+dim = 2
+[box]
+cells = [8, 8]
+[time]
+dt = 0.01
+[micro]
+model = "oldroyd_b"
+[micro.oldroyd_b]
+eta_p = 1.0
+lambda = 1.0
+[saos]
+omegas = [0.1, 1.0]
+"#;
+
+/// A valid `form` case (box 8 wide: r_c x r0 = 1.5 < 4).
+const FORM: &str = r#"scene = "form"
+dim = 2
+[box]
+cells = [8, 8]
+[micro]
+model = "network"
+[micro.network]
+phi_gel = 0.5
+c_d = 4
+k_s = 10.0
+r_c = 1.5
+"#;
+
+fn with(base: &str, from: &str, to: &str) -> String {
+    assert!(base.contains(from), "fixture: `{from}` not in base case");
+    base.replacen(from, to, 1)
+}
+
+#[test]
+#[ignore = "needs scene::plan for saos/form"]
+fn valid_saos_case_checks_ok() {
+    let out = run_case(SAOS, &[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{stderr}");
+}
+
+#[test]
+#[ignore = "needs scene::plan for saos/form"]
+fn valid_form_case_checks_ok() {
+    let out = run_case(FORM, &[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{stderr}");
+}
+
+#[test]
+fn valid_shear_with_micro_checks_ok() {
+    let text = base_with("equilibrium", "shear")
+        + "[flow]\nshear_rate = 0.1\n[micro]\nmodel = \"oldroyd_b\"\n\
+           [micro.oldroyd_b]\neta_p = 1.0\nlambda = 1.0\n";
+    let out = run_case(&text, &[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{stderr}");
+}
+
+#[test]
+fn unknown_key_in_micro_network() {
+    let out = run_case(&with(FORM, "r_c = 1.5", "r_c = 1.5\nrc = 1.5"), &[]);
+    assert_rejected(
+        &out,
+        &[
+            "`micro.network.rc`",
+            "allowed keys in [micro.network]",
+            "r_c",
+        ],
+    );
+}
+
+#[test]
+fn network_r_c_not_above_one() {
+    let out = run_case(&with(FORM, "r_c = 1.5", "r_c = 1.0"), &[]);
+    assert_rejected(&out, &["micro.network.r_c", "must exceed 1", "got 1"]);
+}
+
+#[test]
+fn network_bond_longer_than_half_the_box() {
+    let out = run_case(&with(FORM, "r_c = 1.5", "r_c = 1.5\nr0 = 3.0"), &[]);
+    assert_rejected(
+        &out,
+        &["micro.network.r_c", "4.5", "half the smallest box width"],
+    );
+}
+
+#[test]
+fn network_phi_gel_above_one() {
+    let out = run_case(&with(FORM, "phi_gel = 0.5", "phi_gel = 1.5"), &[]);
+    assert_rejected(&out, &["micro.network.phi_gel", "1.5", "[0, 1]"]);
+}
+
+#[test]
+fn network_zero_crosslinking_degree() {
+    let out = run_case(&with(FORM, "c_d = 4", "c_d = 0"), &[]);
+    assert_rejected(&out, &["micro.network.c_d", "between 1 and 12", "got 0"]);
+}
+
+#[test]
+fn network_capture_beyond_breaking_length() {
+    let out = run_case(&with(FORM, "r_c = 1.5", "r_c = 1.5\ncapture = 2.0"), &[]);
+    assert_rejected(
+        &out,
+        &["micro.network.capture", "r_c x r0 = 1.5", "born broken"],
+    );
+}
+
+#[test]
+fn network_target_bonds_above_c_d() {
+    let text = with(FORM, "c_d = 4", "c_d = 4\ntarget_bonds_per_gel = 5.0");
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["micro.network.target_bonds_per_gel", "[0, 4]", "5"]);
+}
+
+#[test]
+fn network_r_c_set_on_the_command_line() {
+    let out = run_case(FORM, &["--set", "micro.network.r_c=0.5"]);
+    assert_rejected(&out, &["micro.network.r_c", "0.5", "must exceed 1"]);
+}
+
+#[test]
+fn saos_without_frequencies() {
+    let out = run_case(&with(SAOS, "omegas = [0.1, 1.0]\n", ""), &[]);
+    assert_rejected(&out, &["saos.omegas", "no frequencies", "saos.omega_min"]);
+}
+
+#[test]
+fn saos_omega_max_below_omega_min() {
+    let text = with(
+        SAOS,
+        "omegas = [0.1, 1.0]",
+        "omega_min = 1.0\nomega_max = 0.5\nn_omega = 4",
+    );
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["saos.omega_max", "saos.omega_min = 1", "0.5"]);
+}
+
+#[test]
+fn saos_incomplete_log_range() {
+    let text = with(
+        SAOS,
+        "omegas = [0.1, 1.0]",
+        "omega_min = 1.0\nomega_max = 10.0",
+    );
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["saos.n_omega", "missing"]);
+}
+
+#[test]
+fn saos_list_and_range_together() {
+    let text = with(
+        SAOS,
+        "omegas = [0.1, 1.0]",
+        "omegas = [0.1, 1.0]\nomega_min = 1.0",
+    );
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["saos.omegas", "not both", "saos.omega_min"]);
+}
+
+#[test]
+fn saos_negative_frequency() {
+    let out = run_case(&with(SAOS, "[0.1, 1.0]", "[0.1, -1.0]"), &[]);
+    assert_rejected(&out, &["saos.omegas[1]", "-1", "> 0"]);
+}
+
+#[test]
+fn saos_amplitude_too_large() {
+    let text = with(
+        SAOS,
+        "omegas = [0.1, 1.0]",
+        "omegas = [0.1, 1.0]\ngamma0 = 20",
+    );
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["saos.gamma0", "20", "(0, 10]"]);
+}
+
+#[test]
+fn saos_too_few_spans_per_cycle() {
+    let text = with(
+        SAOS,
+        "omegas = [0.1, 1.0]",
+        "omegas = [0.1, 1.0]\nspans_per_cycle = 4",
+    );
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["saos.spans_per_cycle", ">= 8", "got 4"]);
+}
+
+#[test]
+fn unknown_model_name() {
+    let out = run_case(
+        &with(SAOS, "model = \"oldroyd_b\"", "model = \"elastic\""),
+        &[],
+    );
+    assert_rejected(
+        &out,
+        &[
+            "micro.model",
+            "elastic",
+            "none, oldroyd_b, dumbbell, network",
+        ],
+    );
+}
+
+#[test]
+fn sub_table_for_unselected_model() {
+    let text = format!("{FORM}[micro.dumbbell]\neta_p = 1.0\nlambda = 1.0\n");
+    let out = run_case(&text, &[]);
+    assert_rejected(
+        &out,
+        &["`micro.dumbbell` is given but micro.model is `network`"],
+    );
+}
+
+#[test]
+fn selected_model_without_its_table() {
+    let text = with(SAOS, "[micro.oldroyd_b]\neta_p = 1.0\nlambda = 1.0\n", "");
+    let out = run_case(&text, &[]);
+    assert_rejected(
+        &out,
+        &["micro.oldroyd_b", "needs a [micro.oldroyd_b] table"],
+    );
+}
+
+#[test]
+fn fene_dumbbell_with_tiny_extensibility() {
+    let text = with(
+        SAOS,
+        "model = \"oldroyd_b\"\n[micro.oldroyd_b]",
+        "model = \"dumbbell\"\n[micro.dumbbell]\nspring = \"fene\"\nb = 2.0",
+    );
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["micro.dumbbell.b", ">= 3", "fene"]);
+}
+
+#[test]
+fn dumbbell_dt_not_below_half_lambda() {
+    let text = with(
+        SAOS,
+        "model = \"oldroyd_b\"\n[micro.oldroyd_b]",
+        "model = \"dumbbell\"\n[micro.dumbbell]\ndt = 0.5",
+    );
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["micro.dumbbell.dt", "lambda/2 = 0.5"]);
+}
+
+#[test]
+fn scene_saos_without_micro() {
+    let text = with(
+        SAOS,
+        "[micro]\nmodel = \"oldroyd_b\"\n[micro.oldroyd_b]\neta_p = 1.0\nlambda = 1.0\n",
+        "",
+    );
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["`micro`", "scene `saos` needs a [micro] table"]);
+}
+
+#[test]
+fn scene_saos_without_saos_table() {
+    let text = with(SAOS, "[saos]\nomegas = [0.1, 1.0]\n", "");
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["`saos`", "needs a [saos] table"]);
+}
+
+#[test]
+fn steps_given_for_scene_saos() {
+    let out = run_case(&with(SAOS, "dt = 0.01", "dt = 0.01\nsteps = 100"), &[]);
+    assert_rejected(
+        &out,
+        &[
+            "time.steps",
+            "scene `saos` takes its run length from [saos]",
+        ],
+    );
+}
+
+#[test]
+fn t_end_given_for_scene_form() {
+    let text = format!("{FORM}[time]\nt_end = 10.0\n");
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["time.t_end", "formation times"]);
+}
+
+#[test]
+fn saos_table_for_another_scene() {
+    let text =
+        base_with("equilibrium", "shear") + "[flow]\nshear_rate = 0.1\n[saos]\nomegas = [1.0]\n";
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["`saos`", "scene is `shear`"]);
+}
+
+#[test]
+fn scene_form_with_another_model() {
+    let text = with(SAOS, "scene = \"saos\"", "scene = \"form\"")
+        .replace("[saos]\nomegas = [0.1, 1.0]\n", "");
+    let out = run_case(&text, &[]);
+    assert_rejected(
+        &out,
+        &["micro.model", "micro.model = \"network\"", "oldroyd_b"],
+    );
+}
