@@ -1,10 +1,13 @@
 //! Build the micro model a case names. A new model is one file beside this one plus one arm
 //! here.
 
-use crate::io::case::{ModelKind, NetworkSpec};
+use crate::io::case::{ModelKind, NetworkSpec, SpringKind};
 use crate::io::Case;
+use crate::micro::dumbbell::{DumbbellParams, Dumbbells, Spring};
 use crate::micro::model::{MicroModel, ModelState};
 use crate::micro::network::{Network, NetworkParams, NetworkStats};
+use crate::micro::none::NoPolymer;
+use crate::micro::oldroyd_b::OldroydB;
 use crate::scene::setup;
 use crate::{Error, Result};
 use std::path::Path;
@@ -15,14 +18,39 @@ pub fn build<const D: usize>(case: &Case, id: u64) -> Result<Box<dyn MicroModel<
         .micro
         .as_ref()
         .ok_or_else(|| Error::case("micro", "this scene needs a [micro] table"))?;
+    let missing = |table: &str| {
+        Error::case(
+            format!("micro.{table}"),
+            format!("micro.model = \"{table}\" needs [micro.{table}]"),
+        )
+    };
     Ok(match micro.model {
-        ModelKind::Network => Box::new(network::<D>(case, id)?.0),
-        other => {
-            return Err(Error::case(
-                "micro.model",
-                format!("model `{other:?}` is not available yet"),
-            ))
+        ModelKind::None => Box::new(NoPolymer::<D>::new()),
+        ModelKind::OldroydB => {
+            let p = micro
+                .oldroyd_b
+                .as_ref()
+                .ok_or_else(|| missing("oldroyd_b"))?;
+            Box::new(OldroydB::<D>::new(p.eta_p, p.lambda)?)
         }
+        ModelKind::Dumbbell => {
+            let p = micro.dumbbell.as_ref().ok_or_else(|| missing("dumbbell"))?;
+            let spring = match p.spring {
+                SpringKind::Hookean => Spring::Hookean,
+                SpringKind::FeneP => Spring::FeneP { b: p.b },
+                SpringKind::Fene => Spring::Fene { b: p.b },
+            };
+            let params = DumbbellParams {
+                count: p.count,
+                eta_p: p.eta_p,
+                lambda: p.lambda,
+                kbt: p.kbt,
+                spring,
+                dt: p.dt.unwrap_or(p.lambda / 100.0),
+            };
+            Box::new(Dumbbells::<D>::new(params, case.seed, id)?)
+        }
+        ModelKind::Network => Box::new(network::<D>(case, id)?.0),
     })
 }
 
@@ -48,7 +76,12 @@ pub fn network<const D: usize>(case: &Case, id: u64) -> Result<(Network<D>, Netw
         .micro
         .as_ref()
         .and_then(|m| m.network.as_ref())
-        .ok_or_else(|| Error::case("micro.network", "model `network` needs a [micro.network] table"))?;
+        .ok_or_else(|| {
+            Error::case(
+                "micro.network",
+                "model `network` needs a [micro.network] table",
+            )
+        })?;
     let s = setup::build::<D>(case, id)?;
     let mut net = Network::new(s.system, network_params(spec), case.seed, id)?;
     let stats = match &spec.load {
@@ -64,10 +97,18 @@ pub fn network<const D: usize>(case: &Case, id: u64) -> Result<(Network<D>, Netw
 
 /// Read a saved model state (JSON, as written by the `form` scene).
 pub fn read_state(path: &Path) -> Result<ModelState> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::Io(format!("cannot read saved network `{}`: {e}", path.display())))?;
-    serde_json::from_str(&text)
-        .map_err(|e| Error::Io(format!("`{}` is not a saved model state: {e}", path.display())))
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Error::Io(format!(
+            "cannot read saved network `{}`: {e}",
+            path.display()
+        ))
+    })?;
+    serde_json::from_str(&text).map_err(|e| {
+        Error::Io(format!(
+            "`{}` is not a saved model state: {e}",
+            path.display()
+        ))
+    })
 }
 
 /// Write a model state as JSON (f64 values round-trip exactly).

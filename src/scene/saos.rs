@@ -57,7 +57,10 @@ pub fn frequencies(s: &SaosSpec) -> Result<Vec<f64>> {
     match (&s.omegas, s.omega_min, s.omega_max, s.n_omega) {
         (Some(w), ..) => Ok(w.clone()),
         (None, Some(lo), Some(hi), Some(n)) => Ok(log_frequencies(lo, hi, n)),
-        _ => Err(Error::case("saos.omegas", "give omegas or omega_min, omega_max, n_omega")),
+        _ => Err(Error::case(
+            "saos.omegas",
+            "give omegas or omega_min, omega_max, n_omega",
+        )),
     }
 }
 
@@ -80,14 +83,30 @@ impl<const D: usize> Pristine<D> {
 }
 
 /// Run every task; rank 0 gets the fits in task order.
-fn fits<const D: usize>(case: &Case, world: &World, tasks: &[(f64, f64, usize)]) -> Result<Option<Vec<Fit>>> {
-    let s = case.saos.as_ref().ok_or_else(|| Error::case("saos", "scene `saos` needs [saos]"))?;
-    let mut cache = Pristine::<D> { models: BTreeMap::new() };
+fn fits<const D: usize>(
+    case: &Case,
+    world: &World,
+    tasks: &[(f64, f64, usize)],
+) -> Result<Option<Vec<Fit>>> {
+    let s = case
+        .saos
+        .as_ref()
+        .ok_or_else(|| Error::case("saos", "scene `saos` needs [saos]"))?;
+    let mut cache = Pristine::<D> {
+        models: BTreeMap::new(),
+    };
     crate::parallel::distribute(world, tasks.len(), |t| {
         let (omega, gamma0, replica) = tasks[t];
         let model = cache.fresh(case, replica)?;
         let c0 = model.cost();
-        let p = oscillate(model.as_mut(), gamma0, omega, s.transient_cycles, s.cycles, s.spans_per_cycle)?;
+        let p = oscillate(
+            model.as_mut(),
+            gamma0,
+            omega,
+            s.transient_cycles,
+            s.cycles,
+            s.spans_per_cycle,
+        )?;
         log::info!(
             "omega {omega:.4e}, gamma0 {gamma0}, realization {replica}: G' = {:.5e} +- {:.1e}, G'' = {:.5e} +- {:.1e}",
             p.g_storage,
@@ -138,8 +157,15 @@ pub fn run(case: &Case, world: &World, out: &Path) -> Result<Option<serde_json::
     }
 }
 
-fn run_dim<const D: usize>(case: &Case, world: &World, out: &Path) -> Result<Option<serde_json::Value>> {
-    let s = case.saos.as_ref().ok_or_else(|| Error::case("saos", "scene `saos` needs [saos]"))?;
+fn run_dim<const D: usize>(
+    case: &Case,
+    world: &World,
+    out: &Path,
+) -> Result<Option<serde_json::Value>> {
+    let s = case
+        .saos
+        .as_ref()
+        .ok_or_else(|| Error::case("saos", "scene `saos` needs [saos]"))?;
     let omegas = frequencies(s)?;
     let reps = case.run.replicas;
     let top = omegas.iter().cloned().fold(f64::MIN, f64::max);
@@ -157,11 +183,25 @@ fn run_dim<const D: usize>(case: &Case, world: &World, out: &Path) -> Result<Opt
     let (main, sweep) = all.split_at(omegas.len() * reps);
     let mut csv = Csv::create(
         &out.join("saos.csv"),
-        &["omega", "g_storage", "g_loss", "g_storage_err", "g_loss_err", "realizations"],
+        &[
+            "omega",
+            "g_storage",
+            "g_loss",
+            "g_storage_err",
+            "g_loss_err",
+            "realizations",
+        ],
     )?;
     let points: Vec<Point> = main.chunks(reps).map(combine).collect();
     for p in &points {
-        csv.row(&[p.omega, p.g_storage, p.g_loss, p.g_storage_err, p.g_loss_err, reps as f64])?;
+        csv.row(&[
+            p.omega,
+            p.g_storage,
+            p.g_loss,
+            p.g_storage_err,
+            p.g_loss_err,
+            reps as f64,
+        ])?;
     }
     csv.flush()?;
     let mut fin = serde_json::json!({
@@ -171,7 +211,10 @@ fn run_dim<const D: usize>(case: &Case, world: &World, out: &Path) -> Result<Opt
     if !amplitudes.is_empty() {
         let sweep_points: Vec<Point> = sweep.chunks(reps).map(combine).collect();
         let g_ref = sweep_points[0].g_storage;
-        let rel: Vec<f64> = sweep_points.iter().map(|p| p.g_storage / g_ref - 1.0).collect();
+        let rel: Vec<f64> = sweep_points
+            .iter()
+            .map(|p| p.g_storage / g_ref - 1.0)
+            .collect();
         let linear = rel.iter().all(|r| r.abs() <= LINEAR_TOLERANCE);
         fin["amplitude_sweep"] = serde_json::json!({
             "omega": top,

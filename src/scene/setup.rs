@@ -3,8 +3,8 @@
 
 use crate::io::case::ModelKind;
 use crate::io::Case;
-use crate::sdpd::bonds::Morse;
 use crate::micro::cell::{Cell, Matrix, Vector};
+use crate::sdpd::bonds::Morse;
 use crate::sdpd::eos::Tait;
 use crate::sdpd::fluid::Fluid;
 use crate::sdpd::gauss::Ziggurat;
