@@ -365,7 +365,6 @@ fn with(base: &str, from: &str, to: &str) -> String {
 }
 
 #[test]
-#[ignore = "needs scene::plan for saos/form"]
 fn valid_saos_case_checks_ok() {
     let out = run_case(SAOS, &[]);
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -373,7 +372,6 @@ fn valid_saos_case_checks_ok() {
 }
 
 #[test]
-#[ignore = "needs scene::plan for saos/form"]
 fn valid_form_case_checks_ok() {
     let out = run_case(FORM, &[]);
     let stderr = String::from_utf8_lossy(&out.stderr);

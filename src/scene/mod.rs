@@ -104,6 +104,39 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
             format!("{:.1} MB", bytes as f64 / 1e6),
         ),
     ];
+    if let Some(m) = &case.micro {
+        lines.push((
+            "micro model".into(),
+            format!("{:?}", m.model).to_lowercase(),
+        ));
+        if let Some(morse) = setup::network_bonds(case) {
+            lines.push((
+                "bond limit (Morse 2 K_s)".into(),
+                format!("{:.4e}", morse.dt_limit(case.sdpd.mass)),
+            ));
+        }
+    }
+    if let Some(sa) = &case.saos {
+        let omegas = saos::frequencies(sa)?;
+        let cycles = (sa.cycles + sa.transient_cycles) as f64;
+        let time: f64 = omegas
+            .iter()
+            .map(|w| cycles * 2.0 * std::f64::consts::PI / w)
+            .sum();
+        lines.push(("frequencies".into(), format!("{omegas:.4?}")));
+        lines.push((
+            "simulated time per realization".into(),
+            format!("{time:.1}"),
+        ));
+        if case
+            .micro
+            .as_ref()
+            .is_some_and(|m| m.model == crate::io::case::ModelKind::Network)
+        {
+            let ps = time / sys.dt() * n as f64 * case.run.replicas as f64;
+            lines.push(("cost estimate".into(), format!("{ps:.3e} particle-steps")));
+        }
+    }
     if case.scene == SceneKind::Shear {
         lines.push((
             "max |L| entry".into(),

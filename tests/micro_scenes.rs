@@ -1,0 +1,150 @@
+//! The micro scenes through the binary: `saos` (closed form and network), `form` + `load`,
+//! and `shear` with a micro model; reproducibility by seed.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+fn dir(tag: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!(
+        "micro-scenes-{}-{tag}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Run the binary on `case` text with `--set` overrides; returns the output directory.
+fn run(case: &str, sets: &[&str], tag: &str) -> PathBuf {
+    let d = dir(tag);
+    let file = d.join("case.in.toml");
+    std::fs::write(&file, case).unwrap();
+    let out = d.join("out");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_lhmm-mpi"));
+    cmd.arg(&file).arg("--out").arg(&out);
+    for s in sets {
+        cmd.args(["--set", s]);
+    }
+    let o = cmd
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "run failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+fn rows(path: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect()
+}
+
+const NETWORK: &str = r#"scene = "saos"
+dim = 2
+seed = 3
+[box]
+cells = [20, 20]
+[sdpd]
+h = 3.0
+kbt = 0.1
+eta = 5.0
+[micro]
+model = "network"
+[micro.network]
+phi_gel = 0.69
+c_d = 3
+k_s = 50.0
+r_c = 1.8
+capture = 1.2
+equilibration_time = 1.0
+formation_time = 5.0
+[saos]
+gamma0 = 0.05
+omegas = [5.0]
+cycles = 2
+transient_cycles = 1
+spans_per_cycle = 20
+"#;
+
+#[test]
+fn saos_of_oldroyd_b_through_the_binary_is_maxwell() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let case = std::fs::read_to_string(root.join("cases/micro/saos-oldroyd-b.toml")).unwrap();
+    let out = run(&case, &[], "ob");
+    for r in rows(&out.join("saos.csv")) {
+        let (w, g1, g2) = (r[0], r[1], r[2]);
+        let x = w * w / (1.0 + w * w);
+        assert!((g1 / x - 1.0).abs() < 1e-3, "omega {w}: G' {g1} vs {x}");
+        let y = w / (1.0 + w * w);
+        assert!((g2 / y - 1.0).abs() < 1e-3, "omega {w}: G'' {g2} vs {y}");
+    }
+}
+
+#[test]
+fn network_saos_is_reproducible_by_seed() {
+    let a = std::fs::read(run(NETWORK, &[], "a").join("saos.csv")).unwrap();
+    let b = std::fs::read(run(NETWORK, &[], "b").join("saos.csv")).unwrap();
+    assert_eq!(a, b, "same seed, different saos.csv");
+    let c = std::fs::read(run(NETWORK, &["seed=4"], "c").join("saos.csv")).unwrap();
+    assert_ne!(a, c, "a different seed gave the same realization");
+}
+
+#[test]
+fn formed_networks_are_saved_and_reloaded() {
+    let form = NETWORK
+        .replace("scene = \"saos\"", "scene = \"form\"")
+        .split("[saos]")
+        .next()
+        .unwrap()
+        .to_string()
+        + "[run]\nreplicas = 2\n";
+    let out = run(&form, &[], "form");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let reals = summary["final"]["realizations"].as_array().unwrap();
+    assert_eq!(reals.len(), 2);
+    assert_ne!(
+        reals[0]["bonds"], reals[1]["bonds"],
+        "realizations should differ"
+    );
+    for r in reals {
+        assert!(r["max_bond_length"].as_f64().unwrap() <= 1.8);
+        let hist = r["bonds_per_gel_histogram"].as_array().unwrap();
+        assert_eq!(hist.len(), 4, "histogram over 0..=c_d");
+    }
+    // SAOS on the saved realizations: loading replaces formation.
+    let load = format!(
+        "micro.network.load=\"{}/network-r{{r}}.json\"",
+        out.display()
+    );
+    let a = run(NETWORK, &[&load, "run.replicas=2"], "load");
+    let b = run(NETWORK, &[&load, "run.replicas=2"], "load2");
+    assert_eq!(
+        std::fs::read(a.join("saos.csv")).unwrap(),
+        std::fs::read(b.join("saos.csv")).unwrap()
+    );
+}
+
+#[test]
+fn dumbbell_shear_reports_the_polymer_viscosity() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let case = std::fs::read_to_string(root.join("cases/micro/shear-dumbbell.toml")).unwrap();
+    let out = run(&case, &[], "db");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let eta = s["final"]["polymer_viscosity"].as_f64().unwrap();
+    let err = s["final"]["polymer_viscosity_stderr"].as_f64().unwrap();
+    assert!(err > 0.0 && err < 0.05, "stderr {err}");
+    assert!((eta - 1.0).abs() < 3.0 * err, "eta_p {eta} +- {err}");
+}
