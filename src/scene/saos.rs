@@ -71,12 +71,14 @@ struct Pristine<const D: usize> {
 
 impl<const D: usize> Pristine<D> {
     fn fresh(&mut self, case: &Case, replica: usize) -> Result<&mut Box<dyn MicroModel<D>>> {
-        if !self.models.contains_key(&replica) {
-            let m = registry::build::<D>(case, replica as u64)?;
-            let st = m.save();
-            self.models.insert(replica, (m, st));
-        }
-        let (m, st) = self.models.get_mut(&replica).expect("just inserted");
+        let (m, st) = match self.models.entry(replica) {
+            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::btree_map::Entry::Vacant(e) => {
+                let m = registry::build::<D>(case, replica as u64)?;
+                let st = m.save();
+                e.insert((m, st))
+            }
+        };
         m.restore(st)?;
         Ok(m)
     }
