@@ -144,15 +144,21 @@ fn hookean(count: usize, lambda: f64, dt: f64) -> DumbbellParams {
         kbt: 0.8,
         spring: Spring::Hookean,
         dt,
+        control_variate: false,
     }
 }
 
-/// Largest |difference|/stderr over the sampled points.
-fn dumbbell_startup<const D: usize>(seed: u64) -> f64 {
+/// Largest |difference|/stderr over the sampled points, and the largest stderr of tau_xy
+/// relative to its steady value.
+fn dumbbell_startup<const D: usize>(seed: u64, control_variate: bool) -> (f64, f64) {
     let lambda = 0.5;
     let mut worst: f64 = 0.0;
+    let mut worst_se: f64 = 0.0;
     for wi in [0.5, 2.0] {
-        let p = hookean(20_000, lambda, lambda / 50.0);
+        let p = DumbbellParams {
+            control_variate,
+            ..hookean(20_000, lambda, lambda / 50.0)
+        };
         let rate = wi / lambda;
         let mut m = Dumbbells::<D>::new(p, seed, 7).unwrap();
         let span = 0.25 * lambda;
@@ -186,17 +192,38 @@ fn dumbbell_startup<const D: usize>(seed: u64) -> f64 {
                 s[(0, 0)] - s[(1, 1)]
             );
             worst = worst.max(z_xy).max(z_n1);
+            worst_se = worst_se.max(se_xy / steady_xy);
         }
-        assert_eq!(m.cost(), m.steps() * 20_000);
+        assert_eq!(
+            m.cost(),
+            m.steps() * if control_variate { 40_000 } else { 20_000 }
+        );
     }
-    worst
+    (worst, worst_se)
 }
 
 #[test]
 fn hookean_dumbbells_reproduce_oldroyd_b_startup() {
-    let z2 = dumbbell_startup::<2>(11);
-    let z3 = dumbbell_startup::<3>(12);
-    eprintln!("Hookean dumbbell start-up: worst point {z2:.2} stderr (2D), {z3:.2} (3D)");
+    let z2 = dumbbell_startup::<2>(11, false);
+    let z3 = dumbbell_startup::<3>(12, false);
+    eprintln!(
+        "Hookean dumbbell start-up: worst point {:.2} stderr (2D), {:.2} (3D); stderr(xy) up \
+         to {:.2}% / {:.2}% of steady",
+        z2.0,
+        z3.0,
+        100.0 * z2.1,
+        100.0 * z3.1
+    );
+    let z2 = dumbbell_startup::<2>(13, true);
+    let z3 = dumbbell_startup::<3>(14, true);
+    eprintln!(
+        "Hookean dumbbell start-up, control variate: worst point {:.2} stderr (2D), {:.2} (3D); \
+         stderr(xy) up to {:.2}% / {:.2}% of steady",
+        z2.0,
+        z3.0,
+        100.0 * z2.1,
+        100.0 * z3.1
+    );
 }
 
 fn dumbbell_saos<const D: usize>(seed: u64) -> f64 {
@@ -251,23 +278,30 @@ fn fene_p_shear_thins() {
         kbt: 1.0,
         spring: Spring::FeneP { b },
         dt: 0.01,
+        control_variate: false,
     };
-    let (eta_lo, se_lo) = steady_eta::<2>(p, 0.1);
-    let (eta_hi, se_hi) = steady_eta::<2>(p, 10.0);
     // Zero-shear viscosity of this Peterlin closure: eta_p b/(b + D).
     let eta0 = p.eta_p * b / (b + 2.0);
-    eprintln!(
-        "FENE-P b={b}: eta(Wi=0.1) = {eta_lo:.4} +- {se_lo:.4} (eta0 {eta0:.4}), \
-         eta(Wi=10) = {eta_hi:.4} +- {se_hi:.4}"
-    );
-    assert!(
-        (eta_lo - eta0).abs() < 4.0 * se_lo + 0.02 * eta0,
-        "eta(0.1) = {eta_lo} vs {eta0}"
-    );
-    assert!(
-        eta_hi + 4.0 * se_hi < 0.8 * (eta_lo - 4.0 * se_lo),
-        "{eta_hi} vs {eta_lo}"
-    );
+    for control_variate in [false, true] {
+        let p = DumbbellParams {
+            control_variate,
+            ..p
+        };
+        let (eta_lo, se_lo) = steady_eta::<2>(p, 0.1);
+        let (eta_hi, se_hi) = steady_eta::<2>(p, 10.0);
+        eprintln!(
+            "FENE-P b={b} (control variate {control_variate}): eta(Wi=0.1) = {eta_lo:.4} +- \
+             {se_lo:.4} (eta0 {eta0:.4}), eta(Wi=10) = {eta_hi:.4} +- {se_hi:.4}"
+        );
+        assert!(
+            (eta_lo - eta0).abs() < 4.0 * se_lo + 0.02 * eta0,
+            "eta(0.1) = {eta_lo} vs {eta0}"
+        );
+        assert!(
+            eta_hi + 4.0 * se_hi < 0.8 * (eta_lo - 4.0 * se_lo),
+            "{eta_hi} vs {eta_lo}"
+        );
+    }
 }
 
 fn fene_bounded<const D: usize>() -> f64 {
@@ -279,6 +313,7 @@ fn fene_bounded<const D: usize>() -> f64 {
         kbt: 1.0,
         spring: Spring::Fene { b },
         dt: 0.05,
+        control_variate: false,
     };
     let mut worst: f64 = 0.0;
     let mut ext = Matrix::<D>::zeros();
@@ -364,16 +399,19 @@ fn save_restore_is_bit_identical() {
         Spring::FeneP { b: 20.0 },
         Spring::Fene { b: 20.0 },
     ] {
-        let p = DumbbellParams {
-            count: 300,
-            eta_p: 1.0,
-            lambda: 1.0,
-            kbt: 1.0,
-            spring,
-            dt: 0.02,
-        };
-        check_restart::<2, _>(|| Dumbbells::<2>::new(p, 4, 8).unwrap(), 6);
-        check_restart::<3, _>(|| Dumbbells::<3>::new(p, 4, 8).unwrap(), 6);
+        for control_variate in [false, true] {
+            let p = DumbbellParams {
+                count: 300,
+                eta_p: 1.0,
+                lambda: 1.0,
+                kbt: 1.0,
+                spring,
+                dt: 0.02,
+                control_variate,
+            };
+            check_restart::<2, _>(|| Dumbbells::<2>::new(p, 4, 8).unwrap(), 6);
+            check_restart::<3, _>(|| Dumbbells::<3>::new(p, 4, 8).unwrap(), 6);
+        }
     }
 }
 

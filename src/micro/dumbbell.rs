@@ -27,6 +27,12 @@
 //!   reaches Q0. For FENE-P all dumbbells share the Peterlin factor, solved for from the
 //!   ensemble mean of |R|^2 (a monotone scalar equation), so <q'^2> < b always.
 //!
+//! Variance reduction (optional, [`DumbbellParams::control_variate`]): a parallel ensemble
+//! without flow, started from the same configurations and driven by the same normals, is
+//! subtracted. Its deviatoric stress has zero expectation exactly (the scheme is isotropic),
+//! so the estimate stays unbiased, while the noise the ensembles share cancels: the stress
+//! noise drops roughly in proportion to the Weissenberg number at low rates.
+//!
 //! Stress is sampled at every step end; the span average uses the trapezoidal rule in
 //! time (second order in h). The standard error comes from batch means over dumbbells:
 //! each dumbbell's own span average is one sample, and dumbbells are independent (for
@@ -90,6 +96,13 @@ pub struct DumbbellParams {
     pub spring: Spring,
     /// Largest internal time step (< lambda/2) [time].
     pub dt: f64,
+    /// Variance reduction by a control variate: a second, equilibrium ensemble (no flow)
+    /// started from the same configurations and driven by the same noise; its deviatoric
+    /// stress has zero mean exactly (the scheme is isotropic, so the discrete equilibrium
+    /// is too, at any dt), and subtracting it removes the noise the two ensembles share,
+    /// most of it at low Weissenberg number. Doubles the cost; the estimate stays unbiased
+    /// and its standard error is measured on the differences.
+    pub control_variate: bool,
 }
 
 impl DumbbellParams {
@@ -168,6 +181,10 @@ pub struct Dumbbells<const D: usize> {
     params: DumbbellParams,
     /// Connectors in the unit sqrt(kBT/H).
     q: Vec<Vector<D>>,
+    /// The control-variate equilibrium ensemble (empty when off).
+    q_eq: Vec<Vector<D>>,
+    /// Scratch: this step's standard normals, one D-vector per dumbbell.
+    noise: Vec<Vector<D>>,
     rng: Stream,
     time: f64,
     steps: u64,
@@ -281,9 +298,16 @@ impl<const D: usize> Dumbbells<D> {
             };
             q.push(v);
         }
+        let q_eq = if params.control_variate {
+            q.clone()
+        } else {
+            Vec::new()
+        };
         let mut me = Dumbbells {
             params,
+            noise: vec![Vector::<D>::zeros(); q.len()],
             q,
+            q_eq,
             rng,
             time: 0.0,
             steps: 0,
@@ -318,95 +342,130 @@ impl<const D: usize> Dumbbells<D> {
         let b = self.params.spring.b();
         match self.params.spring {
             Spring::Hookean => 0.0,
-            Spring::FeneP { .. } => self.mean_q2() / b,
+            Spring::FeneP { .. } => mean_q2(&self.q) / b,
             Spring::Fene { .. } => self.q.iter().map(|q| q.norm_squared()).fold(0.0, f64::max) / b,
         }
     }
 
-    fn mean_q2(&self) -> f64 {
-        self.q.iter().map(|q| q.norm_squared()).sum::<f64>() / self.q.len() as f64
-    }
-
-    /// The FENE-P spring factor s = 1/(1 - <q^2>/b) of the current ensemble.
-    fn peterlin(&self) -> f64 {
-        1.0 / (1.0 - self.mean_q2() / self.params.spring.b())
-    }
-
-    /// q (x) f(q) for one dumbbell, with the FENE-P factor `s`.
-    #[inline(always)]
-    fn qf(&self, q: &Vector<D>, s: f64) -> Matrix<D> {
-        let w = match self.params.spring {
-            Spring::Hookean => 1.0,
-            Spring::FeneP { .. } => s,
-            Spring::Fene { b } => 1.0 / (1.0 - q.norm_squared() / b),
-        };
-        q * q.transpose() * w
-    }
-
-    /// Add `weight` q (x) f(q) of every dumbbell to its accumulator.
-    fn sample(&self, acc: &mut [Matrix<D>], weight: f64) {
-        let s = match self.params.spring {
-            Spring::FeneP { .. } => self.peterlin(),
-            _ => 1.0,
-        };
-        for (a, q) in acc.iter_mut().zip(&self.q) {
-            *a += self.qf(q, s) * weight;
-        }
-    }
-
-    /// One step of length `h` under `grad`; `ou` is the Hookean (propagator, noise factor).
-    fn step(&mut self, grad: &Matrix<D>, h: f64, ou: Option<&(Matrix<D>, Matrix<D>)>) {
+    /// One step of length `h` under `grad` for both ensembles, with the same noise; `ou`
+    /// and `ou_eq` are the Hookean (propagator, noise factor) pairs.
+    fn step(&mut self, grad: &Matrix<D>, h: f64, ou: &Option<[(Matrix<D>, Matrix<D>); 2]>) {
         let z = Ziggurat::get();
-        let lambda = self.params.lambda;
-        let eps = h / (4.0 * lambda);
-        let amp = (h / lambda).sqrt();
-        match self.params.spring {
-            Spring::Hookean => {
-                let (e, c) = ou.expect("Hookean step needs its propagator");
-                for q in self.q.iter_mut() {
-                    let g = normals::<D>(z, &mut self.rng);
-                    *q = e * *q + c * g;
-                }
-            }
-            Spring::Fene { b } => {
-                for q in self.q.iter_mut() {
-                    let g = normals::<D>(z, &mut self.rng) * amp;
-                    let f = *q / (1.0 - q.norm_squared() / b);
-                    let lq = grad * *q;
-                    let pred = *q + (lq - f * (0.5 / lambda)) * h + g;
-                    let r = *q + (grad * pred + lq) * (0.5 * h) - f * eps + g;
-                    let rn = r.norm();
-                    *q = if rn > 0.0 {
-                        r * (fene_length(rn, b, eps) / rn)
-                    } else {
-                        r
-                    };
-                }
-            }
-            Spring::FeneP { b } => {
-                let s = self.peterlin();
-                let n = self.q.len() as f64;
-                let mut m = 0.0;
-                for q in self.q.iter_mut() {
-                    let g = normals::<D>(z, &mut self.rng) * amp;
-                    let f = *q * s;
-                    let lq = grad * *q;
-                    let pred = *q + (lq - f * (0.5 / lambda)) * h + g;
-                    let r = *q + (grad * pred + lq) * (0.5 * h) - f * eps + g;
-                    m += r.norm_squared();
-                    *q = r;
-                }
-                let y = fene_p_factor(m / n, b, eps);
-                let inv = 1.0 / y;
-                for q in self.q.iter_mut() {
-                    *q *= inv;
-                }
-            }
+        for g in self.noise.iter_mut() {
+            *g = normals::<D>(z, &mut self.rng);
+        }
+        let (spring, lambda) = (self.params.spring, self.params.lambda);
+        let ou_main = ou.as_ref().map(|o| &o[0]);
+        step_ensemble(spring, lambda, &mut self.q, &self.noise, grad, h, ou_main);
+        if !self.q_eq.is_empty() {
+            let zero = Matrix::<D>::zeros();
+            let ou_eq = ou.as_ref().map(|o| &o[1]);
+            step_ensemble(spring, lambda, &mut self.q_eq, &self.noise, &zero, h, ou_eq);
         }
         self.steps += 1;
         let x = self.current_extension();
         if x > self.max_extension {
             self.max_extension = x;
+        }
+    }
+
+    /// Add `weight` (q (x) f(q) - [control] q_eq (x) f(q_eq)) of every dumbbell to its
+    /// accumulator.
+    fn sample(&self, acc: &mut [Matrix<D>], weight: f64) {
+        sample_into(self.params.spring, &self.q, acc, weight);
+        if !self.q_eq.is_empty() {
+            sample_into(self.params.spring, &self.q_eq, acc, -weight);
+        }
+    }
+}
+
+fn mean_q2<const D: usize>(q: &[Vector<D>]) -> f64 {
+    q.iter().map(|q| q.norm_squared()).sum::<f64>() / q.len() as f64
+}
+
+/// The FENE-P spring factor s = 1/(1 - <q^2>/b) of an ensemble.
+fn peterlin<const D: usize>(q: &[Vector<D>], b: f64) -> f64 {
+    1.0 / (1.0 - mean_q2(q) / b)
+}
+
+/// Add `weight` q (x) f(q) of every dumbbell of `q` to its accumulator.
+fn sample_into<const D: usize>(
+    spring: Spring,
+    q: &[Vector<D>],
+    acc: &mut [Matrix<D>],
+    weight: f64,
+) {
+    match spring {
+        Spring::Hookean => {
+            for (a, q) in acc.iter_mut().zip(q) {
+                *a += q * q.transpose() * weight;
+            }
+        }
+        Spring::FeneP { b } => {
+            let w = peterlin(q, b) * weight;
+            for (a, q) in acc.iter_mut().zip(q) {
+                *a += q * q.transpose() * w;
+            }
+        }
+        Spring::Fene { b } => {
+            for (a, q) in acc.iter_mut().zip(q) {
+                *a += q * q.transpose() * (weight / (1.0 - q.norm_squared() / b));
+            }
+        }
+    }
+}
+
+/// One step of one ensemble with the standard normals `noise` (one D-vector per dumbbell).
+fn step_ensemble<const D: usize>(
+    spring: Spring,
+    lambda: f64,
+    q: &mut [Vector<D>],
+    noise: &[Vector<D>],
+    grad: &Matrix<D>,
+    h: f64,
+    ou: Option<&(Matrix<D>, Matrix<D>)>,
+) {
+    let eps = h / (4.0 * lambda);
+    let amp = (h / lambda).sqrt();
+    match spring {
+        Spring::Hookean => {
+            let (e, c) = ou.expect("Hookean step needs its propagator");
+            for (q, g) in q.iter_mut().zip(noise) {
+                *q = e * *q + c * g;
+            }
+        }
+        Spring::Fene { b } => {
+            for (q, g) in q.iter_mut().zip(noise) {
+                let g = g * amp;
+                let f = *q / (1.0 - q.norm_squared() / b);
+                let lq = grad * *q;
+                let pred = *q + (lq - f * (0.5 / lambda)) * h + g;
+                let r = *q + (grad * pred + lq) * (0.5 * h) - f * eps + g;
+                let rn = r.norm();
+                *q = if rn > 0.0 {
+                    r * (fene_length(rn, b, eps) / rn)
+                } else {
+                    r
+                };
+            }
+        }
+        Spring::FeneP { b } => {
+            let s = peterlin(q, b);
+            let n = q.len() as f64;
+            let mut m = 0.0;
+            for (q, g) in q.iter_mut().zip(noise) {
+                let g = g * amp;
+                let f = *q * s;
+                let lq = grad * *q;
+                let pred = *q + (lq - f * (0.5 / lambda)) * h + g;
+                let r = *q + (grad * pred + lq) * (0.5 * h) - f * eps + g;
+                m += r.norm_squared();
+                *q = r;
+            }
+            let inv = 1.0 / fene_p_factor(m / n, b, eps);
+            for q in q.iter_mut() {
+                *q *= inv;
+            }
         }
     }
 }
@@ -432,9 +491,12 @@ impl<const D: usize> MicroModel<D> for Dumbbells<D> {
         let lambda = self.params.lambda;
         let ou = match self.params.spring {
             Spring::Hookean => {
-                let a = grad - Matrix::<D>::identity() * (0.5 / lambda);
-                let (cov, _) = ucm_propagate(grad, lambda, &Matrix::<D>::zeros(), h);
-                Some((expm(&(a * h)), cholesky(&cov)))
+                let exact = |l: &Matrix<D>| {
+                    let a = l - Matrix::<D>::identity() * (0.5 / lambda);
+                    let (cov, _) = ucm_propagate(l, lambda, &Matrix::<D>::zeros(), h);
+                    (expm(&(a * h)), cholesky(&cov))
+                };
+                Some([exact(grad), exact(&Matrix::<D>::zeros())])
             }
             _ => None,
         };
@@ -442,7 +504,7 @@ impl<const D: usize> MicroModel<D> for Dumbbells<D> {
         let mut acc = vec![Matrix::<D>::zeros(); count];
         self.sample(&mut acc, 0.5);
         for k in 0..n {
-            self.step(grad, h, ou.as_ref());
+            self.step(grad, h, &ou);
             self.sample(&mut acc, if k + 1 == n { 0.5 } else { 1.0 });
         }
         self.time += span;
@@ -484,7 +546,7 @@ impl<const D: usize> MicroModel<D> for Dumbbells<D> {
     }
 
     fn cost(&self) -> u64 {
-        self.steps * self.q.len() as u64
+        self.steps * (self.q.len() + self.q_eq.len()) as u64
     }
 
     fn dt(&self) -> f64 {
@@ -503,6 +565,10 @@ impl<const D: usize> MicroModel<D> for Dumbbells<D> {
                     self.q.iter().flat_map(|q| q.iter().copied()).collect(),
                 ),
                 (
+                    "q_eq".into(),
+                    self.q_eq.iter().flat_map(|q| q.iter().copied()).collect(),
+                ),
+                (
                     "params".into(),
                     vec![
                         p.count as f64,
@@ -512,6 +578,7 @@ impl<const D: usize> MicroModel<D> for Dumbbells<D> {
                         p.spring.code(),
                         p.spring.b(),
                         p.dt,
+                        f64::from(u8::from(p.control_variate)),
                     ],
                 ),
             ],
@@ -538,31 +605,36 @@ impl<const D: usize> MicroModel<D> for Dumbbells<D> {
             p.spring.code(),
             p.spring.b(),
             p.dt,
+            f64::from(u8::from(p.control_variate)),
         ];
         let saved = state.real("params")?;
         if saved != expect {
             return Err(Error::Io(format!(
                 "model state `dumbbell` was saved with parameters {saved:?} (count, eta_p, \
-                 lambda, kbt, spring, b, dt) but this model has {expect:?}"
+                 lambda, kbt, spring, b, dt, control_variate) but this model has {expect:?}"
             )));
         }
         let t = state.real("time")?;
         let x = state.real("max_extension")?;
         let q = state.real("q")?;
+        let q_eq = state.real("q_eq")?;
+        let n_eq = if p.control_variate { q.len() } else { 0 };
         let rng = state.word("rng")?;
         let steps = state.word("steps")?;
         if t.len() != 1
             || x.len() != 1
             || q.len() != D * p.count
+            || q_eq.len() != n_eq
             || rng.len() != 4
             || steps.len() != 1
         {
             return Err(Error::Io(format!(
-                "model state `dumbbell`: wrong array lengths (time {}, max_extension {}, q {} \
-                 for {} dumbbells in D = {D}, rng {}, steps {})",
+                "model state `dumbbell`: wrong array lengths (time {}, max_extension {}, q {}, \
+                 q_eq {} for {} dumbbells in D = {D}, rng {}, steps {})",
                 t.len(),
                 x.len(),
                 q.len(),
+                q_eq.len(),
                 p.count,
                 rng.len(),
                 steps.len()
@@ -571,6 +643,10 @@ impl<const D: usize> MicroModel<D> for Dumbbells<D> {
         self.time = t[0];
         self.max_extension = x[0];
         self.q = q
+            .chunks_exact(D)
+            .map(Vector::<D>::from_column_slice)
+            .collect();
+        self.q_eq = q_eq
             .chunks_exact(D)
             .map(Vector::<D>::from_column_slice)
             .collect();
