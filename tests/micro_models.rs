@@ -231,11 +231,11 @@ fn dumbbell_saos<const D: usize>(seed: u64) -> f64 {
     let mut worst: f64 = 0.0;
     // gamma0 = 1: Weissenberg numbers gamma0 omega lambda = 0.5 and 2.
     for (wl, transient) in [(0.5, 1), (2.0, 3)] {
-        let p = hookean(2_000, lambda, lambda / 40.0);
+        let p = hookean(1_000, lambda, lambda / 40.0);
         let g = p.modulus();
         let omega = wl / lambda;
         let mut m = Dumbbells::<D>::new(p, seed, 3).unwrap();
-        let pt = oscillate(&mut m, 1.0, omega, transient, 32, 32).unwrap();
+        let pt = oscillate(&mut m, 1.0, omega, transient, 64, 32).unwrap();
         let (gs, gl) = maxwell(g, lambda, omega);
         assert!(pt.g_storage_err < 0.05 * gs, "D={D} wl={wl}: {pt:?}");
         assert!(pt.g_loss_err < 0.05 * gl, "D={D} wl={wl}: {pt:?}");
@@ -478,4 +478,49 @@ fn log_frequencies_span_the_range() {
     assert_eq!(w[0], 0.1);
     assert_eq!(w[4], 10.0);
     assert!((w[2] - 1.0).abs() < 1e-12);
+}
+
+/// The exact propagator against a fine RK4 integration of dc/dt = L c + c L^T - (c - I)/l
+/// (end state and Simpson time average) for a general, non-symmetric 3D gradient.
+#[test]
+fn oldroyd_b_general_gradient_matches_rk4() {
+    use lhmm::micro::oldroyd_b::ucm_propagate;
+    let lambda = 0.8;
+    let l = general_gradient::<3>(2) * 1.7;
+    let c0 = Matrix::<3>::new(1.3, 0.2, -0.1, 0.2, 0.9, 0.05, -0.1, 0.05, 1.1);
+    let span = 1.3;
+    let (end, mean) = ucm_propagate(&l, lambda, &c0, span);
+    let rhs = |c: &Matrix<3>| l * c + c * l.transpose() - (c - Matrix::<3>::identity()) / lambda;
+    let n = 20_000;
+    let h = span / n as f64;
+    let mut c = c0;
+    let mut integral = c0 * (h / 3.0);
+    for k in 1..=n {
+        let k1 = rhs(&c);
+        let k2 = rhs(&(c + k1 * (0.5 * h)));
+        let k3 = rhs(&(c + k2 * (0.5 * h)));
+        let k4 = rhs(&(c + k3 * h));
+        c += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        let w = if k == n {
+            1.0
+        } else if k % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
+        integral += c * (w * h / 3.0);
+    }
+    let e_end = (end - c).abs().max() / c.abs().max();
+    let e_mean = (mean - integral / span).abs().max() / mean.abs().max();
+    eprintln!("oldroyd_b general 3D gradient vs RK4: end {e_end:.2e}, average {e_mean:.2e}");
+    assert!(
+        e_end < 1e-10 && e_mean < 1e-10,
+        "end {e_end}, mean {e_mean}"
+    );
+    // And the model returns G dev(mean).
+    let mut m = OldroydB::<3>::new(2.0, lambda).unwrap();
+    let avg = m.advance(&l, span).unwrap();
+    let (_, mean_rest) = ucm_propagate(&l, lambda, &Matrix::<3>::identity(), span);
+    let dev = mean_rest - Matrix::<3>::identity() * (mean_rest.trace() / 3.0);
+    assert!((avg.mean - dev * (2.0 / lambda)).abs().max() < 1e-14);
 }

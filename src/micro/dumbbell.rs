@@ -106,6 +106,19 @@ pub struct DumbbellParams {
 }
 
 impl DumbbellParams {
+    /// Parameters without the control variate.
+    pub fn new(count: usize, eta_p: f64, lambda: f64, kbt: f64, spring: Spring, dt: f64) -> Self {
+        DumbbellParams {
+            count,
+            eta_p,
+            lambda,
+            kbt,
+            spring,
+            dt,
+            control_variate: false,
+        }
+    }
+
     /// Spring constant H (the length unit is sqrt(kBT/H) = 1, so H = kBT).
     pub fn spring_constant(&self) -> f64 {
         self.kbt
