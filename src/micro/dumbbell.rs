@@ -236,8 +236,15 @@ fn cholesky<const D: usize>(s: &Matrix<D>) -> Matrix<D> {
 fn fene_length(r: f64, b: f64, eps: f64) -> f64 {
     let p = |l: f64| ((l - r) * l - b * (1.0 + eps)) * l + b * r;
     let (mut lo, mut hi) = (0.0, b.sqrt());
-    // p(lo) >= 0 > p(hi); safeguarded Newton.
-    let mut l = r.min(0.5 * (lo + hi));
+    // p(lo) >= 0 > p(hi); safeguarded Newton from the explicit-factor guess (or the
+    // bracket middle near full extension). p has round-off ~1e-16 b r, so the length is
+    // converged to ~1e-12 relative.
+    let x = r * r / b;
+    let mut l = if x < 0.81 {
+        r / (1.0 + eps / (1.0 - x))
+    } else {
+        0.5 * (lo + hi)
+    };
     for _ in 0..100 {
         let v = p(l);
         if v > 0.0 {
@@ -250,7 +257,7 @@ fn fene_length(r: f64, b: f64, eps: f64) -> f64 {
         if !(next > lo && next < hi) {
             next = 0.5 * (lo + hi);
         }
-        if (next - l).abs() <= 1e-15 * (1.0 + l) {
+        if (next - l).abs() <= 1e-12 * l {
             l = next;
             break;
         }
