@@ -176,11 +176,19 @@ impl DumbbellParams {
             return Err(Error::case(
                 "dumbbell.dt",
                 format!(
-                    "time step {} must be below lambda/2 = {limit} (the spring relaxation \
-                     limit: the explicit predictor is unstable beyond it and the stress, \
-                     sampled once per step, would not resolve relaxation); use dt <= \
-                     lambda/20 for accurate stresses",
-                    self.dt
+                    "time step {} must be below lambda/2 = {limit}, the spring relaxation \
+                     limit ({}); use dt <= lambda/20 for accurate stresses",
+                    self.dt,
+                    match self.spring {
+                        Spring::Hookean => {
+                            "the exact Hookean step is stable at any dt, but the stress is \
+                             sampled once per step and would not resolve relaxation"
+                        }
+                        _ => {
+                            "the explicit predictor of the FENE step meets a spring that \
+                             stiffens as 1/(1 - Q^2/Q0^2), so it loses accuracy well before"
+                        }
+                    }
                 ),
             ));
         }
