@@ -144,15 +144,21 @@ fn hookean(count: usize, lambda: f64, dt: f64) -> DumbbellParams {
         kbt: 0.8,
         spring: Spring::Hookean,
         dt,
+        control_variate: false,
     }
 }
 
-/// Largest |difference|/stderr over the sampled points.
-fn dumbbell_startup<const D: usize>(seed: u64) -> f64 {
+/// Largest |difference|/stderr over the sampled points, and the largest stderr of tau_xy
+/// relative to its steady value.
+fn dumbbell_startup<const D: usize>(seed: u64, control_variate: bool) -> (f64, f64) {
     let lambda = 0.5;
     let mut worst: f64 = 0.0;
+    let mut worst_se: f64 = 0.0;
     for wi in [0.5, 2.0] {
-        let p = hookean(20_000, lambda, lambda / 50.0);
+        let p = DumbbellParams {
+            control_variate,
+            ..hookean(20_000, lambda, lambda / 50.0)
+        };
         let rate = wi / lambda;
         let mut m = Dumbbells::<D>::new(p, seed, 7).unwrap();
         let span = 0.25 * lambda;
@@ -186,17 +192,38 @@ fn dumbbell_startup<const D: usize>(seed: u64) -> f64 {
                 s[(0, 0)] - s[(1, 1)]
             );
             worst = worst.max(z_xy).max(z_n1);
+            worst_se = worst_se.max(se_xy / steady_xy);
         }
-        assert_eq!(m.cost(), m.steps() * 20_000);
+        assert_eq!(
+            m.cost(),
+            m.steps() * if control_variate { 40_000 } else { 20_000 }
+        );
     }
-    worst
+    (worst, worst_se)
 }
 
 #[test]
 fn hookean_dumbbells_reproduce_oldroyd_b_startup() {
-    let z2 = dumbbell_startup::<2>(11);
-    let z3 = dumbbell_startup::<3>(12);
-    eprintln!("Hookean dumbbell start-up: worst point {z2:.2} stderr (2D), {z3:.2} (3D)");
+    let z2 = dumbbell_startup::<2>(11, false);
+    let z3 = dumbbell_startup::<3>(12, false);
+    eprintln!(
+        "Hookean dumbbell start-up: worst point {:.2} stderr (2D), {:.2} (3D); stderr(xy) up \
+         to {:.2}% / {:.2}% of steady",
+        z2.0,
+        z3.0,
+        100.0 * z2.1,
+        100.0 * z3.1
+    );
+    let z2 = dumbbell_startup::<2>(13, true);
+    let z3 = dumbbell_startup::<3>(14, true);
+    eprintln!(
+        "Hookean dumbbell start-up, control variate: worst point {:.2} stderr (2D), {:.2} (3D); \
+         stderr(xy) up to {:.2}% / {:.2}% of steady",
+        z2.0,
+        z3.0,
+        100.0 * z2.1,
+        100.0 * z3.1
+    );
 }
 
 fn dumbbell_saos<const D: usize>(seed: u64) -> f64 {
@@ -204,11 +231,11 @@ fn dumbbell_saos<const D: usize>(seed: u64) -> f64 {
     let mut worst: f64 = 0.0;
     // gamma0 = 1: Weissenberg numbers gamma0 omega lambda = 0.5 and 2.
     for (wl, transient) in [(0.5, 1), (2.0, 3)] {
-        let p = hookean(2_000, lambda, lambda / 40.0);
+        let p = hookean(1_000, lambda, lambda / 40.0);
         let g = p.modulus();
         let omega = wl / lambda;
         let mut m = Dumbbells::<D>::new(p, seed, 3).unwrap();
-        let pt = oscillate(&mut m, 1.0, omega, transient, 32, 32).unwrap();
+        let pt = oscillate(&mut m, 1.0, omega, transient, 64, 32).unwrap();
         let (gs, gl) = maxwell(g, lambda, omega);
         assert!(pt.g_storage_err < 0.05 * gs, "D={D} wl={wl}: {pt:?}");
         assert!(pt.g_loss_err < 0.05 * gl, "D={D} wl={wl}: {pt:?}");
@@ -251,23 +278,30 @@ fn fene_p_shear_thins() {
         kbt: 1.0,
         spring: Spring::FeneP { b },
         dt: 0.01,
+        control_variate: false,
     };
-    let (eta_lo, se_lo) = steady_eta::<2>(p, 0.1);
-    let (eta_hi, se_hi) = steady_eta::<2>(p, 10.0);
     // Zero-shear viscosity of this Peterlin closure: eta_p b/(b + D).
     let eta0 = p.eta_p * b / (b + 2.0);
-    eprintln!(
-        "FENE-P b={b}: eta(Wi=0.1) = {eta_lo:.4} +- {se_lo:.4} (eta0 {eta0:.4}), \
-         eta(Wi=10) = {eta_hi:.4} +- {se_hi:.4}"
-    );
-    assert!(
-        (eta_lo - eta0).abs() < 4.0 * se_lo + 0.02 * eta0,
-        "eta(0.1) = {eta_lo} vs {eta0}"
-    );
-    assert!(
-        eta_hi + 4.0 * se_hi < 0.8 * (eta_lo - 4.0 * se_lo),
-        "{eta_hi} vs {eta_lo}"
-    );
+    for control_variate in [false, true] {
+        let p = DumbbellParams {
+            control_variate,
+            ..p
+        };
+        let (eta_lo, se_lo) = steady_eta::<2>(p, 0.1);
+        let (eta_hi, se_hi) = steady_eta::<2>(p, 10.0);
+        eprintln!(
+            "FENE-P b={b} (control variate {control_variate}): eta(Wi=0.1) = {eta_lo:.4} +- \
+             {se_lo:.4} (eta0 {eta0:.4}), eta(Wi=10) = {eta_hi:.4} +- {se_hi:.4}"
+        );
+        assert!(
+            (eta_lo - eta0).abs() < 4.0 * se_lo + 0.02 * eta0,
+            "eta(0.1) = {eta_lo} vs {eta0}"
+        );
+        assert!(
+            eta_hi + 4.0 * se_hi < 0.8 * (eta_lo - 4.0 * se_lo),
+            "{eta_hi} vs {eta_lo}"
+        );
+    }
 }
 
 fn fene_bounded<const D: usize>() -> f64 {
@@ -279,6 +313,7 @@ fn fene_bounded<const D: usize>() -> f64 {
         kbt: 1.0,
         spring: Spring::Fene { b },
         dt: 0.05,
+        control_variate: false,
     };
     let mut worst: f64 = 0.0;
     let mut ext = Matrix::<D>::zeros();
@@ -364,16 +399,19 @@ fn save_restore_is_bit_identical() {
         Spring::FeneP { b: 20.0 },
         Spring::Fene { b: 20.0 },
     ] {
-        let p = DumbbellParams {
-            count: 300,
-            eta_p: 1.0,
-            lambda: 1.0,
-            kbt: 1.0,
-            spring,
-            dt: 0.02,
-        };
-        check_restart::<2, _>(|| Dumbbells::<2>::new(p, 4, 8).unwrap(), 6);
-        check_restart::<3, _>(|| Dumbbells::<3>::new(p, 4, 8).unwrap(), 6);
+        for control_variate in [false, true] {
+            let p = DumbbellParams {
+                count: 300,
+                eta_p: 1.0,
+                lambda: 1.0,
+                kbt: 1.0,
+                spring,
+                dt: 0.02,
+                control_variate,
+            };
+            check_restart::<2, _>(|| Dumbbells::<2>::new(p, 4, 8).unwrap(), 6);
+            check_restart::<3, _>(|| Dumbbells::<3>::new(p, 4, 8).unwrap(), 6);
+        }
     }
 }
 
@@ -440,4 +478,49 @@ fn log_frequencies_span_the_range() {
     assert_eq!(w[0], 0.1);
     assert_eq!(w[4], 10.0);
     assert!((w[2] - 1.0).abs() < 1e-12);
+}
+
+/// The exact propagator against a fine RK4 integration of dc/dt = L c + c L^T - (c - I)/l
+/// (end state and Simpson time average) for a general, non-symmetric 3D gradient.
+#[test]
+fn oldroyd_b_general_gradient_matches_rk4() {
+    use lhmm::micro::oldroyd_b::ucm_propagate;
+    let lambda = 0.8;
+    let l = general_gradient::<3>(2) * 1.7;
+    let c0 = Matrix::<3>::new(1.3, 0.2, -0.1, 0.2, 0.9, 0.05, -0.1, 0.05, 1.1);
+    let span = 1.3;
+    let (end, mean) = ucm_propagate(&l, lambda, &c0, span);
+    let rhs = |c: &Matrix<3>| l * c + c * l.transpose() - (c - Matrix::<3>::identity()) / lambda;
+    let n = 20_000;
+    let h = span / n as f64;
+    let mut c = c0;
+    let mut integral = c0 * (h / 3.0);
+    for k in 1..=n {
+        let k1 = rhs(&c);
+        let k2 = rhs(&(c + k1 * (0.5 * h)));
+        let k3 = rhs(&(c + k2 * (0.5 * h)));
+        let k4 = rhs(&(c + k3 * h));
+        c += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        let w = if k == n {
+            1.0
+        } else if k % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
+        integral += c * (w * h / 3.0);
+    }
+    let e_end = (end - c).abs().max() / c.abs().max();
+    let e_mean = (mean - integral / span).abs().max() / mean.abs().max();
+    eprintln!("oldroyd_b general 3D gradient vs RK4: end {e_end:.2e}, average {e_mean:.2e}");
+    assert!(
+        e_end < 1e-10 && e_mean < 1e-10,
+        "end {e_end}, mean {e_mean}"
+    );
+    // And the model returns G dev(mean).
+    let mut m = OldroydB::<3>::new(2.0, lambda).unwrap();
+    let avg = m.advance(&l, span).unwrap();
+    let (_, mean_rest) = ucm_propagate(&l, lambda, &Matrix::<3>::identity(), span);
+    let dev = mean_rest - Matrix::<3>::identity() * (mean_rest.trace() / 3.0);
+    assert!((avg.mean - dev * (2.0 / lambda)).abs().max() < 1e-14);
 }
