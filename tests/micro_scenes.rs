@@ -148,3 +148,31 @@ fn dumbbell_shear_reports_the_polymer_viscosity() {
     assert!(err > 0.0 && err < 0.05, "stderr {err}");
     assert!((eta - 1.0).abs() < 3.0 * err, "eta_p {eta} +- {err}");
 }
+
+#[test]
+fn large_shear_breaks_bonds_and_reports_the_fraction() {
+    let shear = NETWORK
+        .replace("scene = \"saos\"", "scene = \"shear\"")
+        .split("[saos]")
+        .next()
+        .unwrap()
+        .to_string()
+        + "[flow]\nshear_rate = 1.0\n[time]\nt_end = 6.0\n[output]\nstress_every = 20\n";
+    let out = run(&shear, &[], "break");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let broken = s["final"]["broken_bond_fraction"].as_f64().unwrap();
+    assert!(
+        broken > 0.05 && broken <= 1.0,
+        "broken fraction {broken} after strain 6"
+    );
+    // The column grows monotonically (breaking is irreversible).
+    let col: Vec<f64> = rows(&out.join("stress.csv")).iter().map(|r| r[5]).collect();
+    assert!(col.windows(2).all(|w| w[1] >= w[0]));
+    assert_eq!(*col.last().unwrap(), broken);
+    // A small strain breaks nothing.
+    let out = run(&shear, &["flow.shear_rate=0.01"], "nobreak");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["final"]["broken_bond_fraction"].as_f64().unwrap(), 0.0);
+}

@@ -2,7 +2,7 @@
 //! advances its own persistent state, and returns the time-averaged polymeric stress
 //! (deviatoric, tension positive, force component first: traction sigma.n) with its
 //! standard error. Implementations live one per file beside this one and are registered in
-//! [`crate::micro::build`].
+//! [`crate::micro::registry::build`].
 
 use crate::micro::cell::Matrix;
 use crate::Result;
@@ -70,6 +70,11 @@ pub trait MicroModel<const D: usize>: Send {
 
     /// The model's internal time step (infinite for closed forms).
     fn dt(&self) -> f64;
+
+    /// Fraction of the model's bonds broken so far (0 for models without bonds).
+    fn broken_bond_fraction(&self) -> f64 {
+        0.0
+    }
 
     /// Save the complete state.
     fn save(&self) -> ModelState;

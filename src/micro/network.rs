@@ -272,16 +272,6 @@ impl<const D: usize> Network<D> {
             max_bond_length: max_len / self.params.r0,
         }
     }
-
-    /// Fraction of the bonds present after formation that have broken since.
-    pub fn broken_fraction(&self) -> f64 {
-        let b = self.bonds();
-        if b.formed == 0 {
-            0.0
-        } else {
-            b.broken as f64 / b.formed as f64
-        }
-    }
 }
 
 impl<const D: usize> MicroModel<D> for Network<D> {
@@ -347,6 +337,16 @@ impl<const D: usize> MicroModel<D> for Network<D> {
 
     fn dt(&self) -> f64 {
         self.dt_max
+    }
+
+    /// Bonds broken since formation / bonds present after formation.
+    fn broken_bond_fraction(&self) -> f64 {
+        let b = self.bonds();
+        if b.formed == 0 {
+            0.0
+        } else {
+            b.broken as f64 / b.formed as f64
+        }
     }
 
     fn save(&self) -> ModelState {

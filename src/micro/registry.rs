@@ -40,14 +40,8 @@ pub fn build<const D: usize>(case: &Case, id: u64) -> Result<Box<dyn MicroModel<
                 SpringKind::FeneP => Spring::FeneP { b: p.b },
                 SpringKind::Fene => Spring::Fene { b: p.b },
             };
-            let params = DumbbellParams {
-                count: p.count,
-                eta_p: p.eta_p,
-                lambda: p.lambda,
-                kbt: p.kbt,
-                spring,
-                dt: p.dt.unwrap_or(p.lambda / 100.0),
-            };
+            let dt = p.dt.unwrap_or(p.lambda / 100.0);
+            let params = DumbbellParams::new(p.count, p.eta_p, p.lambda, p.kbt, spring, dt);
             Box::new(Dumbbells::<D>::new(params, case.seed, id)?)
         }
         ModelKind::Network => Box::new(network::<D>(case, id)?.0),

@@ -188,6 +188,7 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
                 "polymer_viscosity_stderr": err / rate,
                 "shear_rate": rate,
                 "n1": rs.iter().map(|r| r.n1).sum::<f64>() / n,
+                "broken_bond_fraction": rs.iter().map(|r| r.broken_bond_fraction).sum::<f64>() / n,
                 "replica_results": rs,
             });
             write_scene_summary(case, world, opts, start, fin)?;

@@ -35,6 +35,8 @@ pub struct ModelShear {
     pub cost: u64,
     /// Span length used.
     pub span: f64,
+    /// Fraction of the network's bonds broken by the end (0 without bonds).
+    pub broken_bond_fraction: f64,
 }
 
 /// Run every replica; rank 0 gets the results in replica order.
@@ -62,7 +64,7 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
     if D == 3 {
         cols.extend(["szz", "sxz", "syz"]);
     }
-    cols.push("sxy_err");
+    cols.extend(["sxy_err", "broken_bond_fraction"]);
     let mut csv = Csv::create(&out.join(replica_file("stress", r)), &cols)?;
     let c0 = model.cost();
     let (mut t, mut sxy, mut n1) = (0.0, Vec::new(), Vec::new());
@@ -76,7 +78,7 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
         if D == 3 {
             row.extend([m[(2, 2)], m[(0, 2)], m[(1, 2)]]);
         }
-        row.push(avg.stderr[(0, 1)]);
+        row.extend([avg.stderr[(0, 1)], model.broken_bond_fraction()]);
         csv.row(&row)?;
         if t - 0.5 * h >= case.time.t_average_from {
             sxy.push(m[(0, 1)]);
@@ -92,5 +94,6 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
         n1: batch_mean_stderr(&n1, 20).0,
         cost: model.cost() - c0,
         span,
+        broken_bond_fraction: model.broken_bond_fraction(),
     })
 }
