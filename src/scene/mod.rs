@@ -189,6 +189,9 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
                 "shear_rate": rate,
                 "n1": rs.iter().map(|r| r.n1).sum::<f64>() / n,
                 "broken_bond_fraction": rs.iter().map(|r| r.broken_bond_fraction).sum::<f64>() / n,
+                "cost_particle_steps": rs.iter().map(|r| r.cost).sum::<u64>(),
+                "dynamics_particle_steps_per_second": rs.iter().map(|r| r.cost as f64).sum::<f64>()
+                    / rs.iter().map(|r| r.wall_seconds).sum::<f64>(),
                 "replica_results": rs,
             });
             write_scene_summary(case, world, opts, start, fin)?;

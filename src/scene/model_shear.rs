@@ -35,6 +35,8 @@ pub struct ModelShear {
     pub cost: u64,
     /// Span length used.
     pub span: f64,
+    /// Wall time of the driven dynamics (after formation) [s].
+    pub wall_seconds: f64,
     /// Fraction of the network's bonds broken by the end (0 without bonds).
     pub broken_bond_fraction: f64,
 }
@@ -67,6 +69,7 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
     cols.extend(["sxy_err", "broken_bond_fraction"]);
     let mut csv = Csv::create(&out.join(replica_file("stress", r)), &cols)?;
     let c0 = model.cost();
+    let clock = std::time::Instant::now();
     let (mut t, mut sxy, mut n1) = (0.0, Vec::new(), Vec::new());
     while t < t_end - 1e-12 * t_end {
         let h = span.min(t_end - t);
@@ -94,6 +97,7 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
         n1: batch_mean_stderr(&n1, 20).0,
         cost: model.cost() - c0,
         span,
+        wall_seconds: clock.elapsed().as_secs_f64(),
         broken_bond_fraction: model.broken_bond_fraction(),
     })
 }
