@@ -76,6 +76,12 @@ pub trait MicroModel<const D: usize>: Send {
         0.0
     }
 
+    /// Wall time per phase of the model's particle dynamics (None for models without
+    /// particles).
+    fn timings(&self) -> Option<crate::sdpd::system::Timings> {
+        None
+    }
+
     /// Save the complete state.
     fn save(&self) -> ModelState;
 

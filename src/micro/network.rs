@@ -339,6 +339,10 @@ impl<const D: usize> MicroModel<D> for Network<D> {
         self.dt_max
     }
 
+    fn timings(&self) -> Option<crate::sdpd::system::Timings> {
+        Some(self.system.timings)
+    }
+
     /// Bonds broken since formation / bonds present after formation.
     fn broken_bond_fraction(&self) -> f64 {
         let b = self.bonds();

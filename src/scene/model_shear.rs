@@ -10,6 +10,7 @@ use crate::io::Case;
 use crate::micro::registry;
 use crate::micro::stress::batch_mean_stderr;
 use crate::parallel::World;
+use crate::sdpd::system::Timings;
 use crate::Result;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -37,6 +38,8 @@ pub struct ModelShear {
     pub span: f64,
     /// Wall time of the driven dynamics (after formation) [s].
     pub wall_seconds: f64,
+    /// Wall time per phase of the driven dynamics (models with particles).
+    pub timings: Option<Timings>,
     /// Fraction of the network's bonds broken by the end (0 without bonds).
     pub broken_bond_fraction: f64,
 }
@@ -70,6 +73,7 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
     let mut csv = Csv::create(&out.join(replica_file("stress", r)), &cols)?;
     let c0 = model.cost();
     let clock = std::time::Instant::now();
+    let t0 = model.timings();
     let (mut t, mut sxy, mut n1) = (0.0, Vec::new(), Vec::new());
     while t < t_end - 1e-12 * t_end {
         let h = span.min(t_end - t);
@@ -98,6 +102,13 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
         cost: model.cost() - c0,
         span,
         wall_seconds: clock.elapsed().as_secs_f64(),
+        timings: model.timings().zip(t0).map(|(b, a)| Timings {
+            neighbours: b.neighbours - a.neighbours,
+            density: b.density - a.density,
+            pairs: b.pairs - a.pairs,
+            bonds: b.bonds - a.bonds,
+            integrate: b.integrate - a.integrate,
+        }),
         broken_bond_fraction: model.broken_bond_fraction(),
     })
 }

@@ -13,12 +13,36 @@ use super::timestep::Limits;
 use crate::micro::cell::{expm, Cell, Matrix, Vector};
 use crate::micro::model::ModelState;
 use crate::{Error, Result};
+use std::time::Instant;
 
 /// Verlet skin as a fraction of the cutoff.
 pub const SKIN_FRACTION: f64 = 0.15;
 
 /// Densities outside this band (rho/rho0) stop the run.
 pub const DENSITY_BAND: (f64, f64) = (0.5, 2.0);
+
+/// Wall-clock seconds spent in each phase of the step.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Timings {
+    /// Neighbour-list rebuilds and pair selection.
+    pub neighbours: f64,
+    /// Summation density, density check and pressures.
+    pub density: f64,
+    /// The fused pair loop (pressure, friction, noise).
+    pub pairs: f64,
+    /// Bond breaking and bond forces.
+    pub bonds: f64,
+    /// Kicks and drift (with the cell deformation).
+    pub integrate: f64,
+}
+
+/// Seconds since `clock`, restarting it.
+fn lap(clock: &mut Instant) -> f64 {
+    let now = Instant::now();
+    let dt = now.duration_since(*clock).as_secs_f64();
+    *clock = now;
+    dt
+}
 
 /// A periodic SDPD system and its integrator state.
 #[derive(Debug, Clone)]
@@ -39,6 +63,8 @@ pub struct System<const D: usize> {
     pub rng: Stream,
     /// Breakable bonds (gel networks); `None` for a plain fluid.
     pub bonds: Option<Bonds>,
+    /// Wall time spent per phase (diagnostics; not part of the saved state).
+    pub timings: Timings,
     /// Simulated time.
     pub time: f64,
     /// Steps taken.
@@ -67,6 +93,7 @@ impl<const D: usize> System<D> {
             virial: PairVirial::default(),
             rng,
             bonds: None,
+            timings: Timings::default(),
             time: 0.0,
             step: 0,
             list: VerletList::new(SKIN_FRACTION * fluid.kernel.support()),
@@ -127,10 +154,14 @@ impl<const D: usize> System<D> {
     /// One velocity-Verlet step. `want_virial`: keep the pair virial for the stress.
     pub fn step(&mut self, want_virial: bool) -> Result<()> {
         let dt = self.dt;
+        let mut clock = Instant::now();
         self.kick(0.5 * dt);
         self.drift(dt)?;
+        self.timings.integrate += lap(&mut clock);
         self.compute_forces(want_virial, true)?;
+        let mut clock = Instant::now();
         self.kick(0.5 * dt);
+        self.timings.integrate += lap(&mut clock);
         self.time += dt;
         self.step += 1;
         self.check_finite()
@@ -163,6 +194,7 @@ impl<const D: usize> System<D> {
     /// Neighbours, densities, pressures and pair forces at the current positions.
     pub fn compute_forces(&mut self, want_virial: bool, noise: bool) -> Result<()> {
         let h = self.fluid.kernel.support();
+        let mut clock = Instant::now();
         if self.list.needs_rebuild(&self.cell, h) {
             for r in self.particles.pos.iter_mut() {
                 self.cell.wrap(r);
@@ -171,6 +203,7 @@ impl<const D: usize> System<D> {
         }
         self.list
             .select(&self.cell, &self.particles.pos, h, &mut self.pairs);
+        self.timings.neighbours += lap(&mut clock);
         density::summation(
             &self.fluid.kernel,
             &self.pairs,
@@ -179,6 +212,7 @@ impl<const D: usize> System<D> {
         );
         self.check_density()?;
         forces::pressures(&self.fluid, &mut self.particles);
+        self.timings.density += lap(&mut clock);
         forces::pair_forces(
             &self.fluid,
             &self.pairs,
@@ -189,6 +223,7 @@ impl<const D: usize> System<D> {
             noise.then_some(&mut self.rng),
             want_virial.then_some(&mut self.virial),
         );
+        self.timings.pairs += lap(&mut clock);
         if let Some(b) = self.bonds.as_mut() {
             b.break_stretched(&self.cell, &self.particles.pos);
             b.add_forces(
@@ -197,6 +232,7 @@ impl<const D: usize> System<D> {
                 &mut self.particles.force,
                 want_virial.then_some(&mut self.virial.bond),
             );
+            self.timings.bonds += lap(&mut clock);
         }
         Ok(())
     }
