@@ -445,7 +445,7 @@ fn dumbbell_time_step_above_the_limit_is_rejected() {
     let err = Dumbbells::<2>::new(hookean(100, 1.0, 0.5), 1, 1).unwrap_err();
     match &err {
         Error::Case { key, message } => {
-            assert_eq!(key, "dumbbell.dt");
+            assert_eq!(key, "micro.dumbbell.dt");
             assert!(message.contains("lambda/2"), "{message}");
         }
         e => panic!("wrong error {e:?}"),

@@ -139,7 +139,7 @@ impl DumbbellParams {
     fn validate<const D: usize>(&self) -> Result<()> {
         if self.count < 2 {
             return Err(Error::case(
-                "dumbbell.count",
+                "micro.dumbbell.count",
                 format!("need at least 2 dumbbells, got {}", self.count),
             ));
         }
@@ -152,18 +152,18 @@ impl DumbbellParams {
         };
         if !(self.eta_p.is_finite() && self.eta_p >= 0.0) {
             return Err(Error::case(
-                "dumbbell.eta_p",
+                "micro.dumbbell.eta_p",
                 format!("must be finite and >= 0, got {}", self.eta_p),
             ));
         }
-        positive("dumbbell.lambda", self.lambda)?;
-        positive("dumbbell.kbt", self.kbt)?;
-        positive("dumbbell.dt", self.dt)?;
+        positive("micro.dumbbell.lambda", self.lambda)?;
+        positive("micro.dumbbell.kbt", self.kbt)?;
+        positive("micro.dumbbell.dt", self.dt)?;
         if let Spring::FeneP { b } | Spring::Fene { b } = self.spring {
             let min = (D + 2) as f64;
             if !(b.is_finite() && b > min) {
                 return Err(Error::case(
-                    "dumbbell.b",
+                    "micro.dumbbell.b",
                     format!(
                         "finite extensibility b = H Q0^2/kBT must be finite and > D + 2 = {min}, \
                          got {b}"
@@ -174,7 +174,7 @@ impl DumbbellParams {
         let limit = 0.5 * self.lambda;
         if self.dt >= limit {
             return Err(Error::case(
-                "dumbbell.dt",
+                "micro.dumbbell.dt",
                 format!(
                     "time step {} must be below lambda/2 = {limit}, the spring relaxation \
                      limit ({}); use dt <= lambda/20 for accurate stresses",

@@ -77,13 +77,13 @@ impl<const D: usize> OldroydB<D> {
     pub fn new(eta_p: f64, lambda: f64) -> Result<Self> {
         if !(eta_p.is_finite() && eta_p >= 0.0) {
             return Err(Error::case(
-                "oldroyd_b.eta_p",
+                "micro.oldroyd_b.eta_p",
                 format!("polymer viscosity must be finite and >= 0, got {eta_p}"),
             ));
         }
         if !(lambda.is_finite() && lambda > 0.0) {
             return Err(Error::case(
-                "oldroyd_b.lambda",
+                "micro.oldroyd_b.lambda",
                 format!("relaxation time must be finite and > 0, got {lambda}"),
             ));
         }

@@ -86,6 +86,17 @@ pub fn network<const D: usize>(case: &Case, id: u64) -> Result<(Network<D>, Netw
         }
         None => net.form()?,
     };
+    log::info!(
+        "network realization {id}: {} gel of {} particles, {} bonds ({:.3} per gel particle, \
+         histogram {:?}), largest cluster {:.3} of the gel, percolates {:?}",
+        stats.gel,
+        stats.particles,
+        stats.bonds,
+        stats.mean_bonds_per_gel,
+        stats.bonds_per_gel_histogram,
+        stats.largest_cluster_fraction,
+        stats.percolates
+    );
     Ok((net, stats))
 }
 

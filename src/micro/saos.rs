@@ -71,7 +71,7 @@ pub fn oscillate<const D: usize>(
     }
     if !(omega.is_finite() && omega > 0.0) {
         return Err(Error::case(
-            "saos.omega",
+            "saos.omegas",
             format!("angular frequency must be finite and > 0, got {omega}"),
         ));
     }

@@ -94,16 +94,18 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
         ("dt limits".into(), s.limits.to_string()),
         ("binding limit".into(), format!("{which} {limit:.4e}")),
         ("dt".into(), format!("{:.6e} ({})", sys.dt(), s.dt_origin)),
-        ("steps".into(), s.steps.to_string()),
-        (
-            "simulated time".into(),
-            format!("{:.4}", s.steps as f64 * sys.dt()),
-        ),
         (
             "memory per replica".into(),
             format!("{:.1} MB", bytes as f64 / 1e6),
         ),
     ];
+    if s.steps > 0 {
+        lines.push(("steps".into(), s.steps.to_string()));
+        lines.push((
+            "simulated time".into(),
+            format!("{:.4}", s.steps as f64 * sys.dt()),
+        ));
+    }
     if let Some(m) = &case.micro {
         lines.push((
             "micro model".into(),
