@@ -106,6 +106,20 @@ pub struct DumbbellParams {
 }
 
 impl DumbbellParams {
+    /// The parameters as numbers, saved with a state so a restore can refuse a mismatch.
+    fn fingerprint(&self) -> Vec<f64> {
+        vec![
+            self.count as f64,
+            self.eta_p,
+            self.lambda,
+            self.kbt,
+            self.spring.code(),
+            self.spring.b(),
+            self.dt,
+            f64::from(u8::from(self.control_variate)),
+        ]
+    }
+
     /// Parameters without the control variate.
     pub fn new(count: usize, eta_p: f64, lambda: f64, kbt: f64, spring: Spring, dt: f64) -> Self {
         DumbbellParams {
@@ -596,19 +610,7 @@ impl<const D: usize> MicroModel<D> for Dumbbells<D> {
                     "q_eq".into(),
                     self.q_eq.iter().flat_map(|q| q.iter().copied()).collect(),
                 ),
-                (
-                    "params".into(),
-                    vec![
-                        p.count as f64,
-                        p.eta_p,
-                        p.lambda,
-                        p.kbt,
-                        p.spring.code(),
-                        p.spring.b(),
-                        p.dt,
-                        f64::from(u8::from(p.control_variate)),
-                    ],
-                ),
+                ("params".into(), p.fingerprint()),
             ],
             words: vec![
                 ("rng".into(), stream_state(&self.rng).to_vec()),
@@ -618,23 +620,9 @@ impl<const D: usize> MicroModel<D> for Dumbbells<D> {
     }
 
     fn restore(&mut self, state: &ModelState) -> Result<()> {
-        if state.model != "dumbbell" {
-            return Err(Error::Io(format!(
-                "cannot restore a `{}` state into model `dumbbell`",
-                state.model
-            )));
-        }
+        state.expect_model("dumbbell")?;
         let p = &self.params;
-        let expect = [
-            p.count as f64,
-            p.eta_p,
-            p.lambda,
-            p.kbt,
-            p.spring.code(),
-            p.spring.b(),
-            p.dt,
-            f64::from(u8::from(p.control_variate)),
-        ];
+        let expect = p.fingerprint();
         let saved = state.real("params")?;
         if saved != expect {
             return Err(Error::Io(format!(

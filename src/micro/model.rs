@@ -22,6 +22,18 @@ pub struct StressAverage<const D: usize> {
     pub parts: Vec<(&'static str, Matrix<D>)>,
 }
 
+impl<const D: usize> StressAverage<D> {
+    /// The average of a deterministic (closed-form) model: no spread, one sample, no parts.
+    pub fn exact(mean: Matrix<D>) -> Self {
+        StressAverage {
+            mean,
+            stderr: Matrix::<D>::zeros(),
+            samples: 1,
+            parts: Vec::new(),
+        }
+    }
+}
+
 /// The complete state of a model as plain named arrays, for checkpoints: restoring it and
 /// continuing must give bit-identical results to not stopping.
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -35,6 +47,18 @@ pub struct ModelState {
 }
 
 impl ModelState {
+    /// Refuse a state saved by another model.
+    pub fn expect_model(&self, name: &str) -> Result<()> {
+        if self.model == name {
+            Ok(())
+        } else {
+            Err(crate::Error::Io(format!(
+                "cannot restore a `{}` state into model `{name}`",
+                self.model
+            )))
+        }
+    }
+
     /// The f64 array called `name`.
     pub fn real(&self, name: &str) -> Result<&[f64]> {
         self.reals

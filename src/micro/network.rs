@@ -366,12 +366,7 @@ impl<const D: usize> MicroModel<D> for Network<D> {
     }
 
     fn restore(&mut self, st: &ModelState) -> Result<()> {
-        if st.model != "network" {
-            return Err(Error::Io(format!(
-                "cannot restore a `{}` state into a network",
-                st.model
-            )));
-        }
+        st.expect_model("network")?;
         self.system.restore_from(st)?;
         let gel = st.word("gel")?;
         if gel.len() != self.gel.len() {

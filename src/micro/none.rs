@@ -35,12 +35,7 @@ impl<const D: usize> MicroModel<D> for NoPolymer<D> {
             )));
         }
         self.time += span;
-        Ok(StressAverage {
-            mean: Matrix::<D>::zeros(),
-            stderr: Matrix::<D>::zeros(),
-            samples: 1,
-            parts: Vec::new(),
-        })
+        Ok(StressAverage::exact(Matrix::<D>::zeros()))
     }
 
     fn time(&self) -> f64 {
@@ -64,12 +59,7 @@ impl<const D: usize> MicroModel<D> for NoPolymer<D> {
     }
 
     fn restore(&mut self, state: &ModelState) -> Result<()> {
-        if state.model != "none" {
-            return Err(Error::Io(format!(
-                "cannot restore a `{}` state into model `none`",
-                state.model
-            )));
-        }
+        state.expect_model("none")?;
         let t = state.real("time")?;
         if t.len() != 1 {
             return Err(Error::Io(format!(

@@ -150,12 +150,7 @@ impl<const D: usize> MicroModel<D> for OldroydB<D> {
         self.c = end;
         self.time += span;
         // dev(G (c - I)) = G dev(c).
-        Ok(StressAverage {
-            mean: deviatoric(&mean) * self.modulus(),
-            stderr: Matrix::<D>::zeros(),
-            samples: 1,
-            parts: Vec::new(),
-        })
+        Ok(StressAverage::exact(deviatoric(&mean) * self.modulus()))
     }
 
     fn time(&self) -> f64 {
@@ -183,12 +178,7 @@ impl<const D: usize> MicroModel<D> for OldroydB<D> {
     }
 
     fn restore(&mut self, state: &ModelState) -> Result<()> {
-        if state.model != "oldroyd_b" {
-            return Err(Error::Io(format!(
-                "cannot restore a `{}` state into model `oldroyd_b`",
-                state.model
-            )));
-        }
+        state.expect_model("oldroyd_b")?;
         let t = state.real("time")?;
         let c = state.real("conformation")?;
         let p = state.real("params")?;
