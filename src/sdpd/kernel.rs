@@ -16,85 +16,80 @@ pub trait Kernel {
     }
 }
 
-/// Lucy (1977): W = C (1 + 3q)(1 - q)^3, q = r/h.
+/// Support radius and normalisation shared by the polynomial kernels: W = C w(r/h) with
+/// C = c_D / h^D.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Lucy {
+struct Support {
     h: f64,
     inv_h: f64,
     c: f64,
 }
 
-impl Lucy {
-    /// Lucy kernel of support `h` in `dim` dimensions.
-    pub fn new(dim: usize, h: f64) -> Self {
+impl Support {
+    /// `norm` = [c_2, c_3], the dimensionless normalisations in 2D and 3D.
+    fn new(dim: usize, h: f64, norm: [f64; 2]) -> Self {
         let c = match dim {
-            2 => 5.0 / (PI * h * h),
-            3 => 105.0 / (16.0 * PI * h * h * h),
+            2 => norm[0] / (h * h),
+            3 => norm[1] / (h * h * h),
             _ => panic!("kernel dimension must be 2 or 3"),
         };
-        Lucy {
+        Support {
             h,
             inv_h: 1.0 / h,
             c,
         }
+    }
+}
+
+/// Lucy (1977): W = C (1 + 3q)(1 - q)^3, q = r/h; C = 5/(pi h^2), 105/(16 pi h^3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lucy(Support);
+
+impl Lucy {
+    /// Lucy kernel of support `h` in `dim` dimensions.
+    pub fn new(dim: usize, h: f64) -> Self {
+        Lucy(Support::new(dim, h, [5.0 / PI, 105.0 / (16.0 * PI)]))
     }
 }
 
 impl Kernel for Lucy {
     fn support(&self) -> f64 {
-        self.h
+        self.0.h
     }
     #[inline(always)]
     fn w_f(&self, r: f64) -> (f64, f64) {
-        let q = r * self.inv_h;
+        let Support { inv_h, c, .. } = self.0;
+        let q = r * inv_h;
         let s = 1.0 - q;
         let s2 = s * s;
         // W' = -12 C q (1-q)^2 / h  =>  F = -W'/r = 12 C (1-q)^2 / h^2
-        (
-            self.c * (1.0 + 3.0 * q) * s2 * s,
-            12.0 * self.c * s2 * self.inv_h * self.inv_h,
-        )
+        (c * (1.0 + 3.0 * q) * s2 * s, 12.0 * c * s2 * inv_h * inv_h)
     }
 }
 
-/// Wendland C2 (1995): W = C (1 - q)^4 (1 + 4q), q = r/h.
+/// Wendland C2 (1995): W = C (1 - q)^4 (1 + 4q), q = r/h; C = 7/(pi h^2), 21/(2 pi h^3).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WendlandC2 {
-    h: f64,
-    inv_h: f64,
-    c: f64,
-}
+pub struct WendlandC2(Support);
 
 impl WendlandC2 {
     /// Wendland C2 kernel of support `h` in `dim` dimensions.
     pub fn new(dim: usize, h: f64) -> Self {
-        let c = match dim {
-            2 => 7.0 / (PI * h * h),
-            3 => 21.0 / (2.0 * PI * h * h * h),
-            _ => panic!("kernel dimension must be 2 or 3"),
-        };
-        WendlandC2 {
-            h,
-            inv_h: 1.0 / h,
-            c,
-        }
+        WendlandC2(Support::new(dim, h, [7.0 / PI, 21.0 / (2.0 * PI)]))
     }
 }
 
 impl Kernel for WendlandC2 {
     fn support(&self) -> f64 {
-        self.h
+        self.0.h
     }
     #[inline(always)]
     fn w_f(&self, r: f64) -> (f64, f64) {
-        let q = r * self.inv_h;
+        let Support { inv_h, c, .. } = self.0;
+        let q = r * inv_h;
         let s = 1.0 - q;
         let s3 = s * s * s;
         // W' = -20 C q (1-q)^3 / h  =>  F = 20 C (1-q)^3 / h^2
-        (
-            self.c * s3 * s * (1.0 + 4.0 * q),
-            20.0 * self.c * s3 * self.inv_h * self.inv_h,
-        )
+        (c * s3 * s * (1.0 + 4.0 * q), 20.0 * c * s3 * inv_h * inv_h)
     }
 }
 
