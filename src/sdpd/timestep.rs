@@ -61,7 +61,8 @@ impl Limits {
             } else {
                 f64::INFINITY
             },
-            force: if max_accel > 0.0 {
+            // Round-off forces of a lattice at rest set no limit.
+            force: if max_accel > 1e-9 * fluid.eos.c * fluid.eos.c / h {
                 FORCE_FACTOR * (h / max_accel).sqrt()
             } else {
                 f64::INFINITY
