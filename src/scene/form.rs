@@ -11,12 +11,14 @@ use crate::parallel::World;
 use crate::Result;
 use std::path::Path;
 
-/// Form and save every realization; rank 0 gets all statistics in replica order.
-pub fn run(case: &Case, world: &World, out: &Path) -> Result<Option<Vec<NetworkStats>>> {
-    crate::parallel::distribute(world, case.run.replicas, |r| match case.dim {
+/// Form and save every realization; rank 0 gets the summary's `final` figures (all
+/// statistics in replica order).
+pub fn run(case: &Case, world: &World, out: &Path) -> Result<Option<serde_json::Value>> {
+    let stats = crate::parallel::distribute(world, case.run.replicas, |r| match case.dim {
         2 => form_one::<2>(case, r, out),
         _ => form_one::<3>(case, r, out),
-    })
+    })?;
+    Ok(stats.map(|s: Vec<NetworkStats>| serde_json::json!({ "realizations": s })))
 }
 
 fn form_one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<NetworkStats> {

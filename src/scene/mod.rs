@@ -161,41 +161,18 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
         std::fs::write(opts.out_dir.join("case.toml"), &opts.resolved_case_toml)?;
         log::info!("plan:\n{}", plan(case)?);
     }
-    if case.scene == SceneKind::Form {
-        if let Some(stats) = form::run(case, world, &opts.out_dir)? {
-            write_scene_summary(case, world, opts, start, json!({ "realizations": stats }))?;
+    // Scenes on micro models collect their final figures; the periodic box scenes below
+    // also write per-replica thermodynamics.
+    let micro_scene = match case.scene {
+        SceneKind::Form => Some(form::run(case, world, &opts.out_dir)?),
+        SceneKind::Saos => Some(saos::run(case, world, &opts.out_dir)?),
+        SceneKind::Shear if case.micro.is_some() => {
+            Some(model_shear::run(case, world, &opts.out_dir)?)
         }
-        return Ok(());
-    }
-    if case.scene == SceneKind::Saos {
-        if let Some(fin) = saos::run(case, world, &opts.out_dir)? {
-            write_scene_summary(case, world, opts, start, fin)?;
-        }
-        return Ok(());
-    }
-    if case.scene == SceneKind::Shear && case.micro.is_some() {
-        if let Some(rs) = model_shear::run(case, world, &opts.out_dir)? {
-            let rate = setup::Schedule::<3>::from_case(case).max_rate();
-            let n = rs.len() as f64;
-            let sxy = rs.iter().map(|r| r.sxy).sum::<f64>() / n;
-            let err = if rs.len() > 1 {
-                (rs.iter().map(|r| (r.sxy - sxy).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
-            } else {
-                rs[0].sxy_err
-            };
-            let fin = json!({
-                "sxy": sxy,
-                "sxy_stderr": err,
-                "polymer_viscosity": sxy / rate,
-                "polymer_viscosity_stderr": err / rate,
-                "shear_rate": rate,
-                "n1": rs.iter().map(|r| r.n1).sum::<f64>() / n,
-                "broken_bond_fraction": rs.iter().map(|r| r.broken_bond_fraction).sum::<f64>() / n,
-                "cost_particle_steps": rs.iter().map(|r| r.cost).sum::<u64>(),
-                "dynamics_particle_steps_per_second": rs.iter().map(|r| r.cost as f64).sum::<f64>()
-                    / rs.iter().map(|r| r.wall_seconds).sum::<f64>(),
-                "replica_results": rs,
-            });
+        _ => None,
+    };
+    if let Some(fin) = micro_scene {
+        if let Some(fin) = fin {
             write_scene_summary(case, world, opts, start, fin)?;
         }
         return Ok(());

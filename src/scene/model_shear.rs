@@ -4,7 +4,7 @@
 //! eta'_p = <sxy>/gamma_dot over the averaging window (the zero-shear value when the rate is
 //! small), which the coupling needs for alpha and beta.
 
-use super::setup::Schedule;
+use super::setup::{self, Schedule};
 use crate::io::output::{replica_file, Csv};
 use crate::io::Case;
 use crate::micro::registry;
@@ -44,11 +44,37 @@ pub struct ModelShear {
     pub broken_bond_fraction: f64,
 }
 
-/// Run every replica; rank 0 gets the results in replica order.
-pub fn run(case: &Case, world: &World, out: &Path) -> Result<Option<Vec<ModelShear>>> {
-    crate::parallel::distribute(world, case.run.replicas, |r| match case.dim {
+/// Run every replica; rank 0 gets the summary's `final` figures.
+pub fn run(case: &Case, world: &World, out: &Path) -> Result<Option<serde_json::Value>> {
+    let rs = crate::parallel::distribute(world, case.run.replicas, |r| match case.dim {
         2 => one::<2>(case, r, out),
         _ => one::<3>(case, r, out),
+    })?;
+    Ok(rs.map(|rs| summarize(case, &rs)))
+}
+
+/// Means over replicas; the error is their spread when there are several.
+fn summarize(case: &Case, rs: &[ModelShear]) -> serde_json::Value {
+    let rate = setup::Schedule::<3>::from_case(case).max_rate();
+    let n = rs.len() as f64;
+    let sxy = rs.iter().map(|r| r.sxy).sum::<f64>() / n;
+    let err = if rs.len() > 1 {
+        (rs.iter().map(|r| (r.sxy - sxy).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+    } else {
+        rs[0].sxy_err
+    };
+    serde_json::json!({
+        "sxy": sxy,
+        "sxy_stderr": err,
+        "polymer_viscosity": sxy / rate,
+        "polymer_viscosity_stderr": err / rate,
+        "shear_rate": rate,
+        "n1": rs.iter().map(|r| r.n1).sum::<f64>() / n,
+        "broken_bond_fraction": rs.iter().map(|r| r.broken_bond_fraction).sum::<f64>() / n,
+        "cost_particle_steps": rs.iter().map(|r| r.cost).sum::<u64>(),
+        "dynamics_particle_steps_per_second": rs.iter().map(|r| r.cost as f64).sum::<f64>()
+            / rs.iter().map(|r| r.wall_seconds).sum::<f64>(),
+        "replica_results": rs,
     })
 }
 
