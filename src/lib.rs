@@ -12,6 +12,7 @@
 // five arrays reads worse than the index.
 #![allow(clippy::needless_range_loop)]
 
+pub mod continuum;
 pub mod error;
 pub mod io;
 pub mod linalg;
