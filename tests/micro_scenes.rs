@@ -176,3 +176,34 @@ fn large_shear_breaks_bonds_and_reports_the_fraction() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["final"]["broken_bond_fraction"].as_f64().unwrap(), 0.0);
 }
+
+#[test]
+fn network_saos_does_not_depend_on_the_rank_count() {
+    let d = dir("ranks");
+    let file = d.join("case.in.toml");
+    std::fs::write(
+        &file,
+        NETWORK.replace("omegas = [5.0]", "omegas = [5.0, 10.0]") + "[run]\nreplicas = 2\n",
+    )
+    .unwrap();
+    let tables: Vec<Vec<u8>> = [1, 2, 3]
+        .iter()
+        .map(|n| {
+            let out = d.join(format!("n{n}"));
+            let o = Command::new("mpirun")
+                .args(["-n", &n.to_string(), "--oversubscribe"])
+                .arg(env!("CARGO_BIN_EXE_lhmm-mpi"))
+                .arg(&file)
+                .arg("--out")
+                .arg(&out)
+                .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+                .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+                .output()
+                .expect("mpirun (run scripts/setup)");
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            std::fs::read(out.join("saos.csv")).unwrap()
+        })
+        .collect();
+    assert_eq!(tables[0], tables[1], "1 vs 2 ranks");
+    assert_eq!(tables[0], tables[2], "1 vs 3 ranks");
+}
