@@ -57,6 +57,14 @@ impl<const D: usize> Schedule<D> {
             .map_or(self.pieces[0].1, |p| p.1)
     }
 
+    /// Largest Frobenius norm |L| over the schedule [1/time].
+    pub fn max_norm(&self) -> f64 {
+        self.pieces
+            .iter()
+            .map(|(_, l)| l.norm())
+            .fold(0.0, f64::max)
+    }
+
     /// Largest |L| entry over the schedule [1/time].
     pub fn max_rate(&self) -> f64 {
         self.pieces
@@ -111,6 +119,9 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
 
     let mut system = System::new(particles, cell, fluid, rng, 1.0)?;
     let mut limits = system.limits()?;
+    // The imposed flow moves neighbours apart at up to |L| h: sound must outrun that too.
+    let schedule = Schedule::from_case(case);
+    limits.cfl = crate::sdpd::timestep::CFL_FACTOR * sd.h / (sd.c + schedule.max_norm() * sd.h);
     if let Some(morse) = network_bonds(case) {
         limits.bond = morse.dt_limit(sd.mass);
     }
@@ -141,13 +152,13 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
         ),
     };
     system.set_dt(dt);
+    system.strict_dt = !t.allow_dt_above_limit;
     // Scenes without a run length in [time] (saos, form) take theirs elsewhere.
     let steps = match (t.steps, t.t_end) {
         (Some(n), _) => n,
         (None, Some(t_end)) => (t_end / dt).ceil() as u64,
         (None, None) => 0,
     };
-    let schedule = Schedule::from_case(case);
     system.set_gradient(schedule.at(0.0));
 
     // Maxwell–Boltzmann peculiar velocities with zero total momentum.

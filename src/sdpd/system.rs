@@ -18,6 +18,11 @@ use std::time::Instant;
 /// Verlet skin as a fraction of the cutoff.
 pub const SKIN_FRACTION: f64 = 0.15;
 
+/// Steps between in-run checks of the CFL limit.
+pub const CFL_CHECK_EVERY: u64 = 8;
+/// How far above the CFL limit (with the actual speeds) dt may drift before the run stops.
+pub const CFL_TOLERANCE: f64 = 2.0;
+
 /// Densities outside this band (rho/rho0) stop the run.
 pub const DENSITY_BAND: (f64, f64) = (0.5, 2.0);
 
@@ -63,6 +68,8 @@ pub struct System<const D: usize> {
     pub rng: Stream,
     /// Breakable bonds (gel networks); `None` for a plain fluid.
     pub bonds: Option<Bonds>,
+    /// Stop when dt exceeds the in-run CFL limit (off when the case allowed dt above limits).
+    pub strict_dt: bool,
     /// Wall time spent per phase (diagnostics; not part of the saved state).
     pub timings: Timings,
     /// Simulated time.
@@ -93,6 +100,7 @@ impl<const D: usize> System<D> {
             virial: PairVirial::default(),
             rng,
             bonds: None,
+            strict_dt: true,
             timings: Timings::default(),
             time: 0.0,
             step: 0,
@@ -164,7 +172,11 @@ impl<const D: usize> System<D> {
         self.timings.integrate += lap(&mut clock);
         self.time += dt;
         self.step += 1;
-        self.check_finite()
+        self.check_finite()?;
+        if self.strict_dt && self.step % CFL_CHECK_EVERY == 0 {
+            self.check_cfl()?;
+        }
+        Ok(())
     }
 
     /// u += h (f/m - L u): the SLLOD half kick.
@@ -250,6 +262,33 @@ impl<const D: usize> System<D> {
                     self.step, self.time, DENSITY_BAND.0, DENSITY_BAND.1
                 )));
             }
+        }
+        Ok(())
+    }
+
+    /// The sound-speed limit with the speeds actually present: the largest peculiar speed
+    /// plus the imposed flow's relative speed across one kernel radius.
+    fn check_cfl(&self) -> Result<()> {
+        let h = self.fluid.kernel.support();
+        let umax = self
+            .particles
+            .vel
+            .iter()
+            .map(|u| u.norm())
+            .fold(0.0, f64::max);
+        let speed = self.fluid.eos.c + umax + self.grad.norm() * h;
+        let limit = super::timestep::CFL_FACTOR * h / speed;
+        if self.dt > CFL_TOLERANCE * limit {
+            return Err(Error::numerics(format!(
+                "time step {:.4e} is above the CFL limit {limit:.4e} at step {}, time {:.4} \
+                 (sound speed {} + fastest particle {umax:.3} + imposed flow across h {:.3}); \
+                 lower time.dt (or time.dt_factor), or raise sdpd.c",
+                self.dt,
+                self.step,
+                self.time,
+                self.fluid.eos.c,
+                self.grad.norm() * h
+            )));
         }
         Ok(())
     }

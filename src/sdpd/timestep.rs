@@ -20,7 +20,7 @@ pub const FORCE_FACTOR: f64 = 0.25;
 /// The individual limits [time].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
-    /// Sound: CFL_FACTOR h / c.
+    /// Sound: CFL_FACTOR h / (c + |L| h), with the imposed flow's relative speed |L| h.
     pub cfl: f64,
     /// Momentum diffusion: VISCOUS_FACTOR h^2 rho0 / eta.
     pub viscous: f64,
