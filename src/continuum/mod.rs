@@ -9,5 +9,6 @@
 //! Conventions (DESIGN §8): r_ij = r_i - r_j, v_ij = v_i - v_j, F_ij = -W'(r_ij)/r_ij >= 0,
 //! so grad_i W_ij = -F_ij r_ij. Pair lists are half lists (each pair once).
 
+pub mod analytic;
 pub mod density;
 pub mod gradient;
