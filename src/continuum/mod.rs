@@ -12,3 +12,4 @@
 pub mod analytic;
 pub mod density;
 pub mod gradient;
+pub mod system;
