@@ -10,6 +10,7 @@
 //! so grad_i W_ij = -F_ij r_ij. Pair lists are half lists (each pair once).
 
 pub mod analytic;
+pub mod channel;
 pub mod density;
 pub mod gradient;
 pub mod system;

@@ -1,0 +1,125 @@
+//! The `channel` validation: start-up Couette and start-up Poiseuille profiles of the
+//! macroscale SDPD with Morris no-slip walls against the analytic Fourier series, at three
+//! times (early, middle, steady) and two resolutions; the error must stay within 2% of the
+//! maximum velocity and decrease with resolution.
+
+use lhmm::continuum::analytic::{couette_startup, poiseuille_max, poiseuille_startup};
+use lhmm::continuum::channel::{run, ChannelParams, ChannelRun};
+
+const H: f64 = 1.0;
+const ETA: f64 = 1.0;
+const RHO: f64 = 1.0;
+const TIMES: [f64; 3] = [0.05, 0.2, 1.5];
+const RESOLUTIONS: [usize; 2] = [16, 32];
+
+/// Max |u_sph - u_exact| over the layers at each sample time, relative to `scale`.
+fn errors(run: &ChannelRun, exact: impl Fn(f64, f64) -> f64, scale: f64) -> Vec<f64> {
+    run.profiles
+        .iter()
+        .map(|p| {
+            p.y.iter()
+                .zip(&p.vx)
+                .map(|(&y, &v)| (v - exact(y, p.time)).abs() / scale)
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+fn check(name: &str, errs: &[Vec<f64>]) {
+    for (res, e) in RESOLUTIONS.iter().zip(errs) {
+        eprintln!("{name} ny = {res}: max error / u_max at t = {TIMES:?}: {e:.5?}");
+    }
+    for (k, e) in errs.iter().enumerate() {
+        for (t, err) in TIMES.iter().zip(e) {
+            assert!(
+                *err < 0.02,
+                "{name} ny = {}: error {err} at t = {t}",
+                RESOLUTIONS[k]
+            );
+        }
+    }
+    // Steady Couette is linear, which Morris' extrapolation reproduces exactly: there both
+    // errors sit at the time-integration floor (~1e-5) and need not decrease.
+    for (t, (coarse, fine)) in TIMES.iter().zip(errs[0].iter().zip(&errs[1])) {
+        assert!(
+            fine < coarse || (*coarse < 1e-4 && *fine < 1e-4),
+            "{name}: error does not decrease with resolution at t = {t}: {coarse} -> {fine}"
+        );
+    }
+}
+
+fn params(ny: usize) -> ChannelParams {
+    ChannelParams {
+        height: H,
+        ny,
+        eta: ETA,
+        rho0: RHO,
+        times: TIMES.to_vec(),
+        ..ChannelParams::default()
+    }
+}
+
+#[test]
+fn startup_couette_matches_the_series() {
+    let u = 0.1;
+    let nu = ETA / RHO;
+    let errs: Vec<Vec<f64>> = RESOLUTIONS
+        .iter()
+        .map(|&ny| {
+            let p = ChannelParams {
+                wall_speed: u,
+                c: 10.0 * u,
+                ..params(ny)
+            };
+            let r = run(&p).unwrap();
+            eprintln!(
+                "couette ny = {ny}: wall forces bottom {:?} top {:?} ({} steps)",
+                r.wall_force[0], r.wall_force[1], r.steps
+            );
+            // Steady: the fluid drags the top wall back and the bottom one forward by the
+            // wall shear stress eta U/H times the length.
+            let tau = ETA * u / H * r.length;
+            assert!(
+                (r.wall_force[1][0] + tau).abs() < 0.01 * tau,
+                "{:?}",
+                r.wall_force
+            );
+            assert!(
+                (r.wall_force[0][0] - tau).abs() < 0.01 * tau,
+                "{:?}",
+                r.wall_force
+            );
+            errors(&r, |y, t| couette_startup(y, t, H, u, nu), u)
+        })
+        .collect();
+    check("couette", &errs);
+}
+
+#[test]
+fn startup_poiseuille_matches_the_series() {
+    let nu = ETA / RHO;
+    let g = 0.8;
+    let umax = poiseuille_max(H, g, nu);
+    let errs: Vec<Vec<f64>> = RESOLUTIONS
+        .iter()
+        .map(|&ny| {
+            let p = ChannelParams {
+                body: g,
+                c: 10.0 * umax,
+                ..params(ny)
+            };
+            let r = run(&p).unwrap();
+            eprintln!(
+                "poiseuille ny = {ny}: wall forces bottom {:?} top {:?} ({} steps)",
+                r.wall_force[0], r.wall_force[1], r.steps
+            );
+            // Steady: each wall carries half the body force rho g H Lx.
+            let half = 0.5 * RHO * g * H * r.length;
+            for f in r.wall_force {
+                assert!((f[0] - half).abs() < 1e-3 * half, "{:?}", r.wall_force);
+            }
+            errors(&r, |y, t| poiseuille_startup(y, t, H, g, nu), umax)
+        })
+        .collect();
+    check("poiseuille", &errs);
+}
