@@ -22,7 +22,13 @@
 //! distance of the fluid particle to the wall surface and d_B that of the wall particle, i.e.
 //! v_i - v_j = beta (v_i - v_wall) with beta = min(1 + d_B/d_A, beta_max) (Morris capped at
 //! 1.5; the default here is 4, see `beta_max`). The
-//! continuity rate uses the real wall velocity. Each wall is a plane (unit normal into the
+//! continuity rate uses the real wall velocity. In the pressure and polymer-stress terms of a
+//! fluid–wall pair the wall particle takes the fluid particle's p/d^2 and pi/d^2 (a mirror,
+//! i.e. zeroth-order extrapolation of the stress into the wall, as Adami et al. 2012 do for
+//! the pressure without their hydrostatic term): a uniform stress then exerts no force on the
+//! fluid next to a wall and the full traction pi . n on the wall, where a wall at zero stress
+//! would give half the traction and a spurious force on the first fluid layers (tested). Each
+//! wall is a plane (unit normal into the
 //! fluid, surface offset) moving with the wall.
 //!
 //! The force the material exerts on wall w, `wall_force[w]`, is the sum over its particles of
@@ -390,8 +396,14 @@ impl<const D: usize> ContinuumSystem<D> {
                     (self.vel[i] - wall.velocity) * beta
                 }
             };
-            let fp = rij * ((p_d2[i] + p_d2[j]) * f);
-            let fs = (pi_d2[i] + pi_d2[j]) * rij * (-f);
+            // Fluid–wall pairs mirror the fluid particle's p/d^2 and pi/d^2 onto the wall
+            // particle (see the module documentation).
+            let (pj, pij) = match self.wall[j] {
+                None => (p_d2[j], pi_d2[j]),
+                Some(_) => (p_d2[i], pi_d2[i]),
+            };
+            let fp = rij * ((p_d2[i] + pj) * f);
+            let fs = (pi_d2[i] + pij) * rij * (-f);
             let w = f / (self.density[i] * self.density[j]);
             let fv = (vij * a + e * (b * e.dot(&vij))) * (-w);
             let total = fp + fs + fv;
@@ -406,6 +418,80 @@ impl<const D: usize> ContinuumSystem<D> {
         }
         for i in self.n_fluid..n {
             self.density_rate[i] = 0.0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::channel::{build, ChannelParams};
+    use super::*;
+
+    fn channel() -> ContinuumSystem<2> {
+        build(&ChannelParams {
+            ny: 8,
+            body: 0.3,
+            wall_speed: 0.05,
+            c: 1.0,
+            ..ChannelParams::default()
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn step_above_a_limit_is_an_error() {
+        let mut s = channel();
+        let (lim, _) = s.limits().min();
+        assert!(s.step(1.01 * lim).is_err());
+        assert_eq!(s.time, 0.0);
+        assert!(s.step(lim).is_ok());
+    }
+
+    #[test]
+    fn fluid_momentum_balance_closes_with_the_wall_forces() {
+        let mut s = channel();
+        for _ in 0..20 {
+            let dt = 0.9 * s.limits().min().0;
+            s.step(dt).unwrap();
+        }
+        let mut fluid = Vector::<2>::zeros();
+        let mut mass = 0.0;
+        for i in 0..s.n_fluid() {
+            fluid += s.force[i];
+            mass += s.mass[i];
+        }
+        let wall: Vector<2> = s.wall_force.iter().sum();
+        let residual = fluid - (s.body * mass - wall);
+        assert!(
+            residual.norm() < 1e-12 * (s.body * mass).norm(),
+            "{residual}"
+        );
+    }
+
+    #[test]
+    fn uniform_polymer_stress_gives_the_traction_and_no_force_on_the_fluid() {
+        let mut s = channel();
+        s.body = Vector::<2>::zeros();
+        s.walls[1].velocity = Vector::<2>::zeros();
+        for i in s.n_fluid()..s.pos.len() {
+            s.vel[i] = Vector::<2>::zeros();
+        }
+        let (tau, normal) = (0.7, -0.2);
+        for i in 0..s.n_fluid() {
+            s.polymer_stress[i] = Matrix::<2>::new(normal, tau, tau, normal);
+        }
+        s.evaluate();
+        let fmax = (0..s.n_fluid())
+            .map(|i| s.force[i].norm())
+            .fold(0.0, f64::max);
+        assert!(fmax < 1e-12, "spurious force {fmax}");
+        // Force of the fluid on a wall = pi . n_wall * Lx, n_wall the wall's outward normal
+        // (into the fluid): bottom (tau, normal), top -(tau, normal).
+        let lx = s.period();
+        let expect = Vector::<2>::new(tau, normal) * lx;
+        for (w, sign) in [(0, 1.0), (1, -1.0)] {
+            let err = (s.wall_force[w] - expect * sign).norm();
+            assert!(err < 1e-2 * expect.norm(), "wall {w}: {}", s.wall_force[w]);
         }
     }
 }
