@@ -10,6 +10,8 @@ const H: f64 = 1.0;
 const ETA: f64 = 1.0;
 const RHO: f64 = 1.0;
 const TIMES: [f64; 3] = [0.05, 0.2, 1.5];
+/// ny = 10 would pass too, but too narrowly to be a robust test: its steady Poiseuille error
+/// is 1.97% of u_max (ny = 20: 0.76%).
 const RESOLUTIONS: [usize; 2] = [16, 32];
 
 /// Max |u_sph - u_exact| over the layers at each sample time, relative to `scale`.
@@ -39,7 +41,7 @@ fn check(name: &str, errs: &[Vec<f64>]) {
         }
     }
     // Steady Couette is linear, which Morris' extrapolation reproduces exactly: there both
-    // errors sit at the time-integration floor (~1e-5) and need not decrease.
+    // errors sit at a floor of ~2e-5 and need not decrease.
     for (t, (coarse, fine)) in TIMES.iter().zip(errs[0].iter().zip(&errs[1])) {
         assert!(
             fine < coarse || (*coarse < 1e-4 && *fine < 1e-4),
