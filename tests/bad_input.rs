@@ -630,3 +630,67 @@ fn scene_form_with_another_model() {
         &["micro.model", "micro.model = \"network\"", "oldroyd_b"],
     );
 }
+
+const CHANNEL: &str = r#"scene = "channel"
+dim = 2
+[box]
+cells = [8, 8]
+[channel]
+wall_speed = 0.1
+times = [0.1, 0.5]
+"#;
+
+#[test]
+fn channel_scene_checks_ok() {
+    let out = run_case(CHANNEL, &[]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn channel_without_its_table() {
+    let text = CHANNEL.split("[channel]").next().unwrap();
+    assert_rejected(&run_case(text, &[]), &["channel"]);
+}
+
+#[test]
+fn channel_times_must_increase() {
+    let out = run_case(&CHANNEL.replace("[0.1, 0.5]", "[0.5, 0.1]"), &[]);
+    assert_rejected(&out, &["channel.times[1]", "increase"]);
+}
+
+#[test]
+fn channel_needs_a_drive() {
+    let out = run_case(
+        &CHANNEL.replace("wall_speed = 0.1", "wall_speed = 0.0"),
+        &[],
+    );
+    assert_rejected(&out, &["channel.wall_speed", "body_force"]);
+}
+
+#[test]
+fn channel_table_for_another_scene() {
+    let text =
+        CHANNEL.replace("scene = \"channel\"", "scene = \"equilibrium\"") + "[time]\nsteps = 5\n";
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["channel", "only for scene `channel`"],
+    );
+}
+
+#[test]
+fn channel_with_too_few_layers_and_a_run_length() {
+    assert_rejected(
+        &run_case(&(CHANNEL.to_string() + "ny = 2\n"), &[]),
+        &["channel.ny"],
+    );
+    let with_steps = CHANNEL.replace("[channel]", "[time]\nsteps = 10\n[channel]");
+    assert_rejected(
+        &run_case(&with_steps, &[]),
+        &["time.steps", "channel.times"],
+    );
+}

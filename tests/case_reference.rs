@@ -92,6 +92,13 @@ fn full_case() -> Case {
             spans_per_cycle: 20,
             amplitudes: Some(vec![0.01, 0.1]),
         }),
+        channel: Some(ChannelSpec {
+            height: 2.0,
+            ny: 12,
+            wall_speed: 0.1,
+            body_force: 0.5,
+            times: vec![0.1, 1.0],
+        }),
     }
 }
 
@@ -182,7 +189,8 @@ fn reference_defaults_are_the_serde_defaults() {
                    [micro.oldroyd_b]\neta_p = 1.0\nlambda = 1.0\n\
                    [micro.dumbbell]\neta_p = 1.0\nlambda = 1.0\n\
                    [micro.network]\nphi_gel = 0.5\nc_d = 4\nk_s = 10.0\nr_c = 1.5\n\
-                   [saos]\n";
+                   [saos]\n\
+                   [channel]\ntimes = [1.0]\n";
     let case: Case = toml::from_str(minimal).unwrap();
     let table = Table::try_from(&case).unwrap();
     let lookup = |path: &str| -> Option<Value> {
@@ -221,6 +229,7 @@ const STRUCT_SECTIONS: &[(&str, &str)] = &[
     ("DumbbellSpec", "micro.dumbbell"),
     ("NetworkSpec", "micro.network"),
     ("SaosSpec", "saos"),
+    ("ChannelSpec", "channel"),
 ];
 
 /// (dotted path, doc comment) of every field of the case structs, read from case.rs.

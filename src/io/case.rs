@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
-    /// Which scene to run: `equilibrium`, `shear`, `saos` or `form`.
+    /// Which scene to run: `equilibrium`, `shear`, `saos`, `form` or `channel`.
     pub scene: SceneKind,
     /// Spatial dimension D: 2 or 3.
     #[serde(default = "default_dim")]
@@ -49,6 +49,30 @@ pub struct Case {
     /// Oscillatory shear (scene `saos`).
     #[serde(default)]
     pub saos: Option<SaosSpec>,
+    /// Start-up channel flow between walls (scene `channel`).
+    #[serde(default)]
+    pub channel: Option<ChannelSpec>,
+}
+
+/// Start-up channel flow: walls at y = 0 and y = H, periodic along x; the medium is [sdpd]
+/// (eta, zeta, c, rho0, kernel) without thermal noise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChannelSpec {
+    /// Gap H between the wall surfaces [length].
+    #[serde(default = "one")]
+    pub height: f64,
+    /// Fluid particle layers across the gap.
+    #[serde(default = "default_layers")]
+    pub ny: usize,
+    /// Speed of the top wall along x from t = 0 (start-up Couette) [length/time].
+    #[serde(default)]
+    pub wall_speed: f64,
+    /// Body acceleration along x from t = 0 (start-up Poiseuille) [length/time^2].
+    #[serde(default)]
+    pub body_force: f64,
+    /// Times at which `profile.csv` gets a velocity profile, increasing [time].
+    pub times: Vec<f64>,
 }
 
 /// Scenes known to the program.
@@ -65,6 +89,9 @@ pub enum SceneKind {
     Saos,
     /// Form and save network realizations (one per replica): writes `network-rK.json`.
     Form,
+    /// Start-up Couette/Poiseuille flow of the macroscale SDPD between two walls: writes
+    /// `profile.csv` (time, y, vx) against the analytic series.
+    Channel,
 }
 
 /// Micro models selectable by name.
@@ -367,6 +394,9 @@ fn default_progress() -> f64 {
 }
 fn default_replicas() -> usize {
     1
+}
+fn default_layers() -> usize {
+    16
 }
 fn default_dumbbells() -> usize {
     2000

@@ -153,10 +153,16 @@ pub const SECTIONS: &[SectionDoc] = &[
         array: false,
         doc: "Oscillatory shear (scene `saos`).",
     },
+    SectionDoc {
+        path: "channel",
+        required: false,
+        array: false,
+        doc: "Start-up channel flow between walls (scene `channel`).",
+    },
 ];
 
 /// Scene names accepted by `scene`.
-pub const SCENES: &[&str] = &["equilibrium", "shear", "saos", "form"];
+pub const SCENES: &[&str] = &["equilibrium", "shear", "saos", "form", "channel"];
 /// Kernel names accepted by `sdpd.kernel`.
 pub const KERNELS: &[&str] = &["lucy", "wendland_c2"];
 /// Micro model names accepted by `micro.model`.
@@ -205,8 +211,8 @@ pub const KEYS: &[KeyDoc] = &[
     required(
         "scene",
         Choice(SCENES),
-        "`equilibrium`, `shear`, `saos`, `form`",
-        "Which scene to run: `equilibrium`, `shear`, `saos` or `form`.",
+        "`equilibrium`, `shear`, `saos`, `form`, `channel`",
+        "Which scene to run: `equilibrium`, `shear`, `saos`, `form` or `channel`.",
     ),
     key(
         "dim",
@@ -604,6 +610,41 @@ pub const KEYS: &[KeyDoc] = &[
         None,
         "non-empty, each in (0, 10]",
         "Optional strain amplitudes of a linearity check at the highest frequency.",
+    ),
+    // [channel]
+    key(
+        "channel.height",
+        Float,
+        Some("1.0"),
+        "> 0",
+        "Gap H between the wall surfaces [length].",
+    ),
+    key(
+        "channel.ny",
+        UInt,
+        Some("16"),
+        "4 to 10000",
+        "Fluid particle layers across the gap.",
+    ),
+    key(
+        "channel.wall_speed",
+        Float,
+        Some("0.0"),
+        "finite; with body_force, not both zero",
+        "Speed of the top wall along x from t = 0 (start-up Couette) [length/time].",
+    ),
+    key(
+        "channel.body_force",
+        Float,
+        Some("0.0"),
+        "finite; with wall_speed, not both zero",
+        "Body acceleration along x from t = 0 (start-up Poiseuille) [length/time^2].",
+    ),
+    required(
+        "channel.times",
+        FloatArray,
+        "non-empty, each > 0, increasing",
+        "Times at which `profile.csv` gets a velocity profile, increasing [time].",
     ),
 ];
 

@@ -288,6 +288,7 @@ fn scene_name(s: SceneKind) -> &'static str {
         SceneKind::Shear => "shear",
         SceneKind::Saos => "saos",
         SceneKind::Form => "form",
+        SceneKind::Channel => "channel",
     }
 }
 
@@ -460,6 +461,7 @@ impl Case {
             SceneKind::Form => {
                 Some("the formation times (micro.network.equilibration_time + formation_time)")
             }
+            SceneKind::Channel => Some("channel.times (the last sample time)"),
         };
         if let Some(source) = source {
             let scene = scene_name(self.scene);
@@ -572,7 +574,64 @@ impl Case {
                 format!("[saos] is given but scene is `{scene}`; [saos] is only for scene `saos`"),
             ));
         }
+        if self.channel.is_some() && self.scene != SceneKind::Channel {
+            return Err(Error::case(
+                "channel",
+                format!(
+                    "[channel] is given but scene is `{scene}`; [channel] is only for scene \
+                     `channel`"
+                ),
+            ));
+        }
         match self.scene {
+            SceneKind::Channel => {
+                let c = self.channel.as_ref().ok_or_else(|| {
+                    Error::case(
+                        "channel",
+                        "scene `channel` needs a [channel] table with at least channel.times",
+                    )
+                })?;
+                if self.dim != 2 {
+                    return Err(Error::case(
+                        "dim",
+                        format!("scene `channel` runs in 2D for now, got dim = {}", self.dim),
+                    ));
+                }
+                positive("channel.height", c.height)?;
+                if !(4..=10_000).contains(&c.ny) {
+                    return Err(Error::case(
+                        "channel.ny",
+                        format!("must be between 4 and 10000, got {}", c.ny),
+                    ));
+                }
+                for (k, v) in [
+                    ("channel.wall_speed", c.wall_speed),
+                    ("channel.body_force", c.body_force),
+                ] {
+                    if !v.is_finite() {
+                        return Err(Error::case(k, format!("must be finite, got {v}")));
+                    }
+                }
+                if c.wall_speed == 0.0 && c.body_force == 0.0 {
+                    return Err(Error::case(
+                        "channel.wall_speed",
+                        "nothing drives the flow: give channel.wall_speed (Couette) or \
+                         channel.body_force (Poiseuille)",
+                    ));
+                }
+                if c.times.is_empty() {
+                    return Err(Error::case("channel.times", "must list at least one time"));
+                }
+                for (i, &t) in c.times.iter().enumerate() {
+                    positive(&format!("channel.times[{i}]"), t)?;
+                    if i > 0 && t <= c.times[i - 1] {
+                        return Err(Error::case(
+                            format!("channel.times[{i}]"),
+                            format!("times must increase: {t} after {}", c.times[i - 1]),
+                        ));
+                    }
+                }
+            }
             SceneKind::Saos => {
                 if self.saos.is_none() {
                     return Err(Error::case(

@@ -1,6 +1,7 @@
 //! Scene drivers: what a case asks the program to do. A scene is a file here plus one line
 //! in [`run`]'s dispatch.
 
+pub mod channel;
 pub mod form;
 pub mod model_shear;
 pub mod periodic;
@@ -165,6 +166,7 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
     // also write per-replica thermodynamics.
     let micro_scene = match case.scene {
         SceneKind::Form => Some(form::run(case, world, &opts.out_dir)?),
+        SceneKind::Channel => Some(channel::run(case, world, &opts.out_dir)?),
         SceneKind::Saos => Some(saos::run(case, world, &opts.out_dir)?),
         SceneKind::Shear if case.micro.is_some() => {
             Some(model_shear::run(case, world, &opts.out_dir)?)

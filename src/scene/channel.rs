@@ -1,0 +1,87 @@
+//! Scene `channel`: start-up Couette (top wall at `wall_speed`) and/or start-up Poiseuille
+//! (`body_force`) of the macroscale SDPD between two walls, periodic along x. Writes
+//! `profile.csv` (`time,y,vx` plus the analytic series `vx_exact`) and reports the largest
+//! deviation from the series per sample time, relative to the largest velocity.
+
+use crate::continuum::analytic::{couette_startup, poiseuille_startup};
+use crate::continuum::channel::{run as run_channel, ChannelParams};
+use crate::io::output::Csv;
+use crate::io::Case;
+use crate::parallel::World;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// What the run reports.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ChannelResult {
+    /// Sample times.
+    pub times: Vec<f64>,
+    /// max |vx - vx_exact| / max |vx_exact| per sample time.
+    pub max_relative_error: Vec<f64>,
+    /// Force of the fluid on the bottom and top walls at the end, per unit depth.
+    pub wall_force: [[f64; 2]; 2],
+    /// Steps taken.
+    pub steps: u64,
+}
+
+/// Run the channel on one rank (the scene is a single small system); rank 0 gets the final
+/// figures.
+pub fn run(case: &Case, world: &World, out: &Path) -> Result<Option<serde_json::Value>> {
+    let r = crate::parallel::distribute(world, 1, |_| one(case, out))?;
+    Ok(r.map(|mut v| serde_json::json!(v.remove(0))))
+}
+
+fn one(case: &Case, out: &Path) -> Result<ChannelResult> {
+    let c = case
+        .channel
+        .as_ref()
+        .ok_or_else(|| Error::case("channel", "scene `channel` needs [channel]"))?;
+    let sd = &case.sdpd;
+    let p = ChannelParams {
+        height: c.height,
+        ny: c.ny,
+        eta: sd.eta,
+        zeta: sd.zeta,
+        rho0: sd.rho0.unwrap_or(1.0),
+        c: sd.c,
+        p_background: sd.p_background,
+        kernel: sd.kernel,
+        wall_speed: c.wall_speed,
+        body: c.body_force,
+        times: c.times.clone(),
+        ..ChannelParams::default()
+    };
+    let nu = p.eta / p.rho0;
+    let exact = |y: f64, t: f64| {
+        couette_startup(y, t, p.height, p.wall_speed, nu)
+            + poiseuille_startup(y, t, p.height, p.body, nu)
+    };
+    let res = run_channel(&p)?;
+    let mut csv = Csv::create(&out.join("profile.csv"), &["time", "y", "vx", "vx_exact"])?;
+    let mut errors = Vec::new();
+    for prof in &res.profiles {
+        let mut worst: f64 = 0.0;
+        let mut scale: f64 = 0.0;
+        for (&y, &v) in prof.y.iter().zip(&prof.vx) {
+            let e = exact(y, prof.time);
+            csv.row(&[prof.time, y, v, e])?;
+            worst = worst.max((v - e).abs());
+            scale = scale.max(e.abs());
+        }
+        errors.push(if scale > 0.0 { worst / scale } else { f64::NAN });
+        log::info!(
+            "t = {}: max |vx - series| = {:.3}% of max |vx|",
+            prof.time,
+            100.0 * errors.last().copied().unwrap_or(f64::NAN)
+        );
+    }
+    csv.flush()?;
+    let wf = |k: usize| [res.wall_force[k][0], res.wall_force[k][1]];
+    Ok(ChannelResult {
+        times: c.times.clone(),
+        max_relative_error: errors,
+        wall_force: [wf(0), wf(1)],
+        steps: res.steps,
+    })
+}
