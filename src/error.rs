@@ -15,6 +15,9 @@ pub enum Error {
     Io(String),
     /// MPI or another part of the parallel layer failed.
     Parallel(String),
+    /// The run was asked to stop (SIGTERM/SIGUSR1, e.g. a batch system's time limit) and
+    /// stopped cleanly after writing a checkpoint.
+    Interrupted(String),
 }
 
 impl Error {
@@ -36,16 +39,19 @@ impl Error {
         match code {
             2 => Error::case("case", message),
             3 => Error::Numerics(message.into()),
+            5 => Error::Interrupted(message.into()),
             _ => Error::Parallel(message.into()),
         }
     }
 
-    /// Process exit code: 2 for bad input, 3 for numerical stops, 4 for I/O and parallel.
+    /// Process exit code: 2 for bad input, 3 for numerical stops, 4 for I/O and parallel,
+    /// 5 for a run interrupted by a signal after its checkpoint was written.
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Case { .. } => 2,
             Error::Numerics(_) => 3,
             Error::Io(_) | Error::Parallel(_) => 4,
+            Error::Interrupted(_) => 5,
         }
     }
 }
@@ -57,6 +63,7 @@ impl fmt::Display for Error {
             Error::Numerics(m) => write!(f, "numerical stop: {m}"),
             Error::Io(m) => write!(f, "i/o error: {m}"),
             Error::Parallel(m) => write!(f, "parallel error: {m}"),
+            Error::Interrupted(m) => write!(f, "interrupted: {m}"),
         }
     }
 }

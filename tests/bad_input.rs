@@ -302,7 +302,7 @@ fn set_overrides_are_applied() {
 fn restart_is_rejected() {
     let path = case_file(BASE);
     let out = run(&[path.to_str().unwrap(), "--restart", "latest"]);
-    assert_rejected(&out, &["restart from checkpoints is not implemented yet"]);
+    assert_rejected(&out, &["--restart", "writes no checkpoints"]);
 }
 
 #[test]
@@ -752,10 +752,10 @@ fn tensile_final_strain_and_snapshots_out_of_range() {
     let out = run_case(&(TENSILE.to_string() + "final_strain = 0.0\n"), &[]);
     assert_rejected(&out, &["tensile.final_strain"]);
     let out = run_case(
-        &(TENSILE.to_string() + "snapshot_strains = [0.5, 3.0]\n"),
+        &(TENSILE.to_string() + "snapshot_strains = [0.5, 30.0]\n"),
         &[],
     );
-    assert_rejected(&out, &["tensile.snapshot_strains[1]", "[0, 2]"]);
+    assert_rejected(&out, &["tensile.snapshot_strains[1]", "[0, 20]"]);
     let out = run_case(
         &(TENSILE.to_string() + "snapshot_strains = [1.0, 0.5]\n"),
         &[],

@@ -141,6 +141,12 @@ fn full_case() -> Case {
             density_min: 0.6,
             density_max: 1.5,
         }),
+        checkpoint: CheckpointSpec {
+            every: Some(0.5),
+            every_wall: Some(600.0),
+            keep: 3,
+            at_end: false,
+        },
     }
 }
 
@@ -277,6 +283,7 @@ const STRUCT_SECTIONS: &[(&str, &str)] = &[
     ("TensileSpec", "tensile"),
     ("CouplingSpec", "coupling"),
     ("MacroSpec", "macro"),
+    ("CheckpointSpec", "checkpoint"),
 ];
 
 /// (dotted path, doc comment) of every field of the case structs, read from case.rs.

@@ -1,7 +1,8 @@
-//! `lhmm-mpi CASE.toml [--out DIR] [--set key.path=value]... [--check] [--keys]`
+//! `lhmm-mpi CASE.toml [--out DIR] [--set key.path=value]... [--check] [--restart FILE|latest]
+//! [--force] [--keys]`
 //!
 //! Exit codes: 0 success, 2 bad input (case or command line), 3 numerical stop,
-//! 4 I/O or parallel failure.
+//! 4 I/O or parallel failure, 5 stopped by SIGTERM/SIGUSR1 after writing a checkpoint.
 
 use clap::Parser;
 use lhmm::io::case::SceneKind;
@@ -40,7 +41,6 @@ fn main() {
 
 /// Load the case, then check or run it.
 fn run(cli: &Cli, world: &World) -> Result<()> {
-    cli.reject_unsupported()?;
     let path = cli.case_path()?;
     let (case, resolved_case_toml) = lhmm::io::load_case(path, &cli.sets)?;
     if world.rank() == 0 {
@@ -73,6 +73,8 @@ fn run(cli: &Cli, world: &World) -> Result<()> {
     let opts = RunOptions {
         out_dir: cli.out_dir()?,
         resolved_case_toml,
+        restart: cli.restart.clone(),
+        force: cli.force,
     };
     if world.rank() == 0 {
         log::info!("output directory {}", opts.out_dir.display());

@@ -320,7 +320,7 @@ pub struct ClumpGuard {
 }
 
 /// What [`ClumpGuard::check`] measured.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ClumpStats {
     /// Smallest distance of a pair with a fluid particle, in units of dx.
     pub min_distance: f64,

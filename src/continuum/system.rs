@@ -1021,6 +1021,113 @@ impl<const D: usize> ContinuumSystem<D> {
         all.sort_by_key(|r| r.gid);
         all
     }
+
+    /// Numbers per row of [`Self::checkpoint_part`]'s dynamics: gid, force, continuity rate,
+    /// polymer-stress force.
+    const DYNAMICS: usize = 2 + 2 * D;
+
+    /// This rank's part of a checkpoint: the packed records of its owned particles, their
+    /// forces and rates of the last evaluation (a velocity-Verlet step starts from them, and
+    /// they are not recomputed on restart: the polymer stress and the shifting changed the
+    /// state since they were evaluated), and on macro rank 0 the globals: time, then per wall
+    /// velocity, normal, surface offset and the force on it.
+    pub fn checkpoint_part(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let mut records = Vec::with_capacity(self.n_owned * Record::<D>::LEN);
+        let mut dynamics = Vec::with_capacity(self.n_owned * Self::DYNAMICS);
+        for i in 0..self.n_owned {
+            self.record(i).pack(&mut records);
+            dynamics.push(self.gid[i] as f64);
+            dynamics.extend(self.force[i].iter());
+            dynamics.push(self.density_rate[i]);
+            dynamics.extend(self.polymer_force[i].iter());
+        }
+        let mut globals = Vec::new();
+        if self.comm.rank() == 0 {
+            globals.push(self.time);
+            for (w, f) in self.walls.iter().zip(&self.wall_force) {
+                globals.extend(w.velocity.iter());
+                globals.extend(w.normal.iter());
+                globals.push(w.surface);
+                globals.extend(f.iter());
+            }
+        }
+        (records, dynamics, globals)
+    }
+
+    /// Continue from a checkpoint: every rank passes all ranks' parts of
+    /// [`Self::checkpoint_part`] (concatenated, from any number of ranks) and keeps the
+    /// particles of its own slab. The system continues bit for bit as the one that wrote
+    /// the parts. Collective.
+    pub fn restore(&mut self, records: &[f64], dynamics: &[f64], globals: &[f64]) -> Result<()> {
+        let bad = |why: String| Error::Io(format!("checkpoint does not fit this system: {why}"));
+        let per_wall = 3 * D + 1;
+        if globals.len() != 1 + self.walls.len() * per_wall {
+            return Err(bad(format!(
+                "{} wall values for {} walls",
+                globals.len(),
+                self.walls.len()
+            )));
+        }
+        let all = Record::<D>::unpack_all(records);
+        if records.len() % Record::<D>::LEN != 0
+            || all.len() != self.n_global
+            || dynamics.len() != all.len() * Self::DYNAMICS
+        {
+            return Err(bad(format!(
+                "{} particles saved, {} here (the case's resolution differs?)",
+                records.len() / Record::<D>::LEN,
+                self.n_global
+            )));
+        }
+        let mut seen = vec![false; self.n_global];
+        for r in &all {
+            match seen.get_mut(r.gid as usize) {
+                Some(s) if !*s => *s = true,
+                _ => {
+                    return Err(bad(format!(
+                        "particle id {} repeated or out of range",
+                        r.gid
+                    )))
+                }
+            }
+        }
+        self.time = globals[0];
+        for (k, (w, f)) in self.walls.iter_mut().zip(&mut self.wall_force).enumerate() {
+            let g = &globals[1 + k * per_wall..1 + (k + 1) * per_wall];
+            w.velocity = Vector::<D>::from_column_slice(&g[..D]);
+            w.normal = Vector::<D>::from_column_slice(&g[D..2 * D]);
+            w.surface = g[2 * D];
+            *f = Vector::<D>::from_column_slice(&g[2 * D + 1..]);
+        }
+        let saved_wall_force = self.wall_force.clone();
+        let slabs = self.slabs()?;
+        let me = self.comm.rank();
+        self.truncate(0);
+        let mut mine: Vec<&Record<D>> =
+            all.iter().filter(|r| slabs.owner(r.pos[1]) == me).collect();
+        mine.sort_by_key(|r| r.gid);
+        for r in mine {
+            self.push(*r);
+        }
+        self.n_owned = self.pos.len();
+        self.exchange()?;
+        self.evaluate()?;
+        // The saved forces and rates, not those of the current state (see checkpoint_part).
+        let rows: std::collections::HashMap<u64, &[f64]> = dynamics
+            .chunks_exact(Self::DYNAMICS)
+            .map(|c| (c[0] as u64, c))
+            .collect();
+        for i in 0..self.n_owned {
+            let c = rows
+                .get(&self.gid[i])
+                .ok_or_else(|| bad(format!("no forces saved for particle {}", self.gid[i])))?;
+            self.force[i] = Vector::<D>::from_column_slice(&c[1..1 + D]);
+            self.density_rate[i] = c[1 + D];
+            self.polymer_force[i] = Vector::<D>::from_column_slice(&c[2 + D..]);
+        }
+        self.wall_force = saved_wall_force;
+        Ok(())
+    }
 }
 
 #[cfg(test)]

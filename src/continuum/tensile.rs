@@ -167,7 +167,7 @@ impl Default for TensileParams {
 }
 
 /// One sample of the run.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sample {
     /// Time [time].
     pub time: f64,
@@ -253,6 +253,47 @@ pub trait Observer<const D: usize> {
     fn snapshot(&mut self, _film: &Film<D>, _s: &Sample, _index: usize) -> Result<()> {
         Ok(())
     }
+    /// A step ended (`last`: the run's last step and sample are done): the place for
+    /// checkpoints, with the loop's `progress` and the polymer `source` (whose micro
+    /// simulations a checkpoint holds). An error stops the run ([`Error::Interrupted`] for a
+    /// requested stop). Collective over the macro ranks.
+    fn after_step(
+        &mut self,
+        _film: &Film<D>,
+        _progress: &Progress,
+        _source: &mut dyn PolymerSource<D>,
+        _last: bool,
+    ) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// The progress of [`run_film_from`]'s loop: with the particles, everything a restart needs
+/// to continue bit for bit.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Progress {
+    /// Steps taken.
+    pub steps: u64,
+    /// Smallest and largest step so far [time].
+    pub dt_range: [f64; 2],
+    /// Every sample so far, strain 0 first.
+    pub samples: Vec<Sample>,
+    /// Most gradient fallbacks at one update.
+    pub max_fallbacks: usize,
+    /// The film's gradient fallbacks at the last update.
+    pub gradient_fallbacks: usize,
+    /// Strain from which the neck was under-resolved.
+    pub resolution_limited_from: Option<f64>,
+    /// Closest pair so far, in units of dx.
+    pub min_pair: f64,
+    /// Fluid density range so far, in units of d0.
+    pub density_range: [f64; 2],
+    /// The clumping statistics of the last step.
+    pub clump: ClumpStats,
+    /// Targets (samples, snapshots) up to this time are done.
+    pub done_until: Option<f64>,
+    /// Wall-clock seconds of the stepping loop on this rank (over all restarts) [s].
+    pub stepping_seconds: f64,
 }
 
 /// An observer that ignores everything.
@@ -555,6 +596,20 @@ pub trait PolymerSource<const D: usize> {
     fn next_update(&self, film: &Film<D>) -> f64;
     /// Set the polymer stress of the owned fluid particles for what follows. Collective.
     fn update(&mut self, film: &mut Film<D>) -> Result<()>;
+    /// This source's part of a checkpoint at macro step `step`: its micro simulations (the
+    /// workers told to write theirs) and its own progress as JSON. Default: nothing.
+    fn checkpoint(&mut self, _step: u64) -> Result<(crate::io::checkpoint::MicroStates, String)> {
+        Ok((Vec::new(), String::new()))
+    }
+    /// Continue from the progress `state` saved by [`Self::checkpoint`] (the micro
+    /// simulations themselves are restored where they live).
+    fn resume(&mut self, _state: &str) -> Result<()> {
+        Ok(())
+    }
+    /// Whether a rank holding micro simulations was asked to stop (SIGTERM/SIGUSR1).
+    fn stop_requested(&self) -> bool {
+        false
+    }
     /// Mean broken-bond fraction of the micro simulations at the last update (0 without).
     fn broken_fraction(&self) -> f64 {
         0.0
@@ -606,6 +661,17 @@ pub fn run_film_with<const D: usize>(
     observer: &mut dyn Observer<D>,
     source: &mut dyn PolymerSource<D>,
 ) -> Result<TensileRun> {
+    run_film_from(film, observer, source, None)
+}
+
+/// [`run_film_with`], or its continuation from `resume` (the film and the source restored
+/// from the same checkpoint).
+pub fn run_film_from<const D: usize>(
+    film: &mut Film<D>,
+    observer: &mut dyn Observer<D>,
+    source: &mut dyn PolymerSource<D>,
+    resume: Option<Progress>,
+) -> Result<TensileRun> {
     let p = film.params.clone();
     if !(p.pull_speed > 0.0 && p.final_strain > 0.0 && p.sample_strain > 0.0) {
         return Err(Error::case(
@@ -625,11 +691,20 @@ pub fn run_film_with<const D: usize>(
     }
     targets.push((t_of(p.final_strain), true, None));
     for (k, &e) in p.snapshot_strains.iter().enumerate() {
-        if !(0.0..=p.final_strain * (1.0 + 1e-12)).contains(&e) {
+        if !(e >= 0.0 && e.is_finite()) {
             return Err(Error::case(
                 format!("tensile.snapshot_strains[{k}]"),
-                format!("must be in [0, final_strain = {}], got {e}", p.final_strain),
+                format!("must be a strain >= 0, got {e}"),
             ));
+        }
+        if e > p.final_strain * (1.0 + 1e-12) {
+            // Kept in the case so that a run extended by a restart takes it.
+            log::info!(
+                "tensile.snapshot_strains[{k}] = {e} is beyond final_strain = {}: not taken \
+                 in this run",
+                p.final_strain
+            );
+            continue;
         }
         targets.push((t_of(e), false, Some(k)));
     }
@@ -650,19 +725,36 @@ pub fn run_film_with<const D: usize>(
 
     let start = Instant::now();
     let mut last_log = Instant::now();
-    let mut steps = 0u64;
-    let mut dt_range = [f64::INFINITY, 0.0f64];
-    let mut samples = Vec::new();
-    let mut max_fallbacks = 0usize;
-    let mut warned = false;
-    let mut resolution_limited_from = None;
-    let mut clump = film.check()?;
-    let mut min_pair = clump.min_distance;
-    let mut dens = clump.density_range;
-    source.update(film)?;
-    let mut stepping = 0.0;
-    for (t, sample, snaps) in merged {
-        let loop_start = Instant::now();
+    let mut pr = match resume {
+        Some(pr) => {
+            film.gradient_fallbacks = pr.gradient_fallbacks;
+            pr
+        }
+        None => {
+            let clump = film.check()?;
+            source.update(film)?;
+            Progress {
+                steps: 0,
+                dt_range: [f64::MAX, 0.0],
+                samples: Vec::new(),
+                max_fallbacks: 0,
+                gradient_fallbacks: film.gradient_fallbacks,
+                resolution_limited_from: None,
+                min_pair: clump.min_distance,
+                density_range: clump.density_range,
+                clump,
+                done_until: None,
+                stepping_seconds: 0.0,
+            }
+        }
+    };
+    let steps0 = pr.steps;
+    let todo = merged
+        .into_iter()
+        .filter(|m| pr.done_until.is_none_or(|d| m.0 > d))
+        .collect::<Vec<_>>();
+    for (t, sample, snaps) in todo {
+        let mut loop_start = Instant::now();
         while film.system.time < t {
             // Steps end exactly on the target and on the source's update times.
             let update_at = source.next_update(film);
@@ -694,42 +786,47 @@ pub fn run_film_with<const D: usize>(
             if (stop - film.system.time).abs() <= 1e-12 * stop.max(1.0) {
                 film.system.time = stop;
             }
-            steps += 1;
-            dt_range = [dt_range[0].min(dt), dt_range[1].max(dt)];
+            pr.steps += 1;
+            pr.dt_range = [pr.dt_range[0].min(dt), pr.dt_range[1].max(dt)];
             if film.system.time >= source.next_update(film) {
                 source.update(film)?;
             }
             if let Remedy::Shifting(sh) = film.system.remedy {
                 sh.apply(&mut film.system, dt);
             }
-            max_fallbacks = max_fallbacks.max(film.gradient_fallbacks);
-            clump = film.check()?;
-            min_pair = min_pair.min(clump.min_distance);
-            dens = [
-                dens[0].min(clump.density_range[0]),
-                dens[1].max(clump.density_range[1]),
+            pr.max_fallbacks = pr.max_fallbacks.max(film.gradient_fallbacks);
+            pr.gradient_fallbacks = film.gradient_fallbacks;
+            let clump = film.check()?;
+            pr.min_pair = pr.min_pair.min(clump.min_distance);
+            pr.density_range = [
+                pr.density_range[0].min(clump.density_range[0]),
+                pr.density_range[1].max(clump.density_range[1]),
             ];
+            pr.clump = clump;
             if last_log.elapsed().as_secs_f64() >= p.progress_seconds {
                 // Rank-local figures only: the ranks' clocks do not agree, so no collective.
                 last_log = Instant::now();
                 let done = film.system.time / t_end;
                 let elapsed = start.elapsed().as_secs_f64();
+                let steps = pr.steps;
                 log::info!(
                     "tensile: strain {:.3} of {}, stress {:.4e}, d/d0 {:.4} (last sample), step \
                      {steps}, dt {dt:.3e}, ETA {:.0} s",
                     film.strain(),
                     p.final_strain,
                     -film.system.wall_force[1][1] / p.width.powi(D as i32 - 1),
-                    samples.last().map_or(1.0, |s: &Sample| s.width_ratio),
+                    pr.samples.last().map_or(1.0, |s: &Sample| s.width_ratio),
                     elapsed * (1.0 - done) / done.max(1e-12)
                 );
             }
+            pr.stepping_seconds += loop_start.elapsed().as_secs_f64();
+            observer.after_step(film, &pr, source, false)?;
+            loop_start = Instant::now();
         }
-        stepping += loop_start.elapsed().as_secs_f64();
-        let mut s = film.measure(&clump);
+        pr.stepping_seconds += loop_start.elapsed().as_secs_f64();
+        let mut s = film.measure(&pr.clump);
         s.broken_bond_fraction = source.broken_fraction();
-        if s.min_width_particles < NECK_PARTICLES && !warned {
-            warned = true;
+        if s.min_width_particles < NECK_PARTICLES && pr.resolution_limited_from.is_none() {
             log::warn!(
                 "tensile: at strain {:.3} the narrowest part of the film is {:.1} particle \
                  spacings wide (below {NECK_PARTICLES}); from here the neck is under-resolved \
@@ -739,26 +836,29 @@ pub fn run_film_with<const D: usize>(
                 s.min_width_particles,
                 p.nx
             );
-            resolution_limited_from = Some(s.strain);
+            pr.resolution_limited_from = Some(s.strain);
         }
         if sample {
             observer.sample(film, &s)?;
-            samples.push(s);
+            pr.samples.push(s);
         }
         for k in snaps {
             observer.snapshot(film, &s, k)?;
         }
+        pr.done_until = Some(t);
     }
+    observer.after_step(film, &pr, source, true)?;
+    log::debug!("tensile: {} steps in this run", pr.steps - steps0);
     Ok(TensileRun {
-        samples,
-        steps,
+        steps: pr.steps,
         particles: [film.n_fluid, film.system.n_global() - film.n_fluid],
-        dt_range,
-        max_gradient_fallbacks: film.system.comm().max1(max_fallbacks as f64) as usize,
-        min_pair_distance: min_pair,
-        density_range: dens,
-        resolution_limited_from,
-        stepping_seconds: stepping,
+        dt_range: pr.dt_range,
+        max_gradient_fallbacks: film.system.comm().max1(pr.max_fallbacks as f64) as usize,
+        min_pair_distance: pr.min_pair,
+        density_range: pr.density_range,
+        resolution_limited_from: pr.resolution_limited_from,
+        stepping_seconds: pr.stepping_seconds,
+        samples: pr.samples,
     })
 }
 

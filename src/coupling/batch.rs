@@ -4,7 +4,7 @@
 //! gradient (column-major). Reply: `[status, (id, pi_11 .. pi_DD, broken_fraction)*]` with pi
 //! the macro polymer stress alpha tau_m <pi'> (already scaled).
 
-use super::transport::{FAILED, GO, STOP};
+use super::transport::{CHECKPOINT, FAILED, GO, STOP};
 use super::Scaling;
 use crate::micro::cell::Matrix;
 use crate::micro::model::MicroModel;
@@ -21,6 +21,28 @@ pub enum Outcome {
     Stop,
     /// Someone failed; stop.
     Failed,
+    /// Write checkpoint (macro step) collectively, then go on.
+    Checkpoint(u64),
+}
+
+impl Outcome {
+    /// What the requests of one interval ask for: a failure wins over a stop, a stop over a
+    /// checkpoint.
+    pub fn of(requests: &[Vec<f64>]) -> Self {
+        let status = |r: &Vec<f64>| r.first().copied().unwrap_or(FAILED);
+        if requests
+            .iter()
+            .any(|r| ![GO, STOP, CHECKPOINT].contains(&status(r)))
+        {
+            Outcome::Failed
+        } else if requests.iter().any(|r| status(r) == STOP) {
+            Outcome::Stop
+        } else if let Some(r) = requests.iter().find(|r| status(r) == CHECKPOINT) {
+            Outcome::Checkpoint(r.get(1).copied().unwrap_or(0.0) as u64)
+        } else {
+            Outcome::Go
+        }
+    }
 }
 
 /// Pack a request: status and one (id, gradient) record per micro simulation.
@@ -110,6 +132,14 @@ impl<const D: usize> MicroBatch<D> {
         self.models.get(&id).map(|m| &**m)
     }
 
+    /// The complete state of every micro simulation held, by id (for checkpoints).
+    pub fn states(&self) -> crate::io::checkpoint::MicroStates {
+        self.models
+            .iter()
+            .map(|(id, m)| (*id, m.save().to_bytes()))
+            .collect()
+    }
+
     /// The first failure of this batch, if any.
     pub fn failure(&self) -> Option<&Error> {
         self.failed.as_ref()
@@ -124,22 +154,12 @@ impl<const D: usize> MicroBatch<D> {
         span: f64,
         time: f64,
     ) -> (Vec<Vec<f64>>, Outcome) {
-        let status = requests
-            .iter()
-            .map(|r| r.first().copied().unwrap_or(FAILED))
-            .fold(GO, f64::max);
-        let outcome = if status == GO {
-            Outcome::Go
-        } else if status == STOP {
-            Outcome::Stop
-        } else {
-            Outcome::Failed
-        };
+        let outcome = Outcome::of(&requests);
         if outcome != Outcome::Go || self.failed.is_some() {
-            let reply = if self.failed.is_some() {
-                FAILED
-            } else {
-                status
+            let reply = match (&self.failed, outcome) {
+                (Some(_), _) | (None, Outcome::Failed) => FAILED,
+                (None, Outcome::Stop) => STOP,
+                (None, _) => CHECKPOINT,
             };
             return (vec![vec![reply]; requests.len()], outcome);
         }

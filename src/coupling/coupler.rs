@@ -7,7 +7,7 @@
 
 use super::batch::{pack_request, unpack_reply, Answer, MicroBatch, Outcome};
 use super::placement::Placement;
-use super::transport::{CouplingTransport, FAILED, GO, STOP};
+use super::transport::{CouplingTransport, CHECKPOINT, FAILED, GO, SIGNALLED, STOP};
 use crate::micro::cell::Matrix;
 use crate::{Error, Result};
 use std::time::Instant;
@@ -25,6 +25,20 @@ pub struct Coupler<const D: usize> {
     pub wait_seconds: f64,
     /// Bytes sent in requests by this rank (macro ranks), all intervals.
     pub bytes_sent: u64,
+    /// Raised (by a signal handler) when this rank is asked to stop; a worker reports it
+    /// in its replies ([`SIGNALLED`]).
+    pub stop_flag: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Whether a worker reported [`SIGNALLED`] (macro ranks).
+    signalled: bool,
+}
+
+/// The coupling's own progress, saved in checkpoints.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct CouplingState {
+    /// Intervals served.
+    pub intervals: u64,
+    /// Macro time at the start of the next interval [time].
+    pub time: f64,
 }
 
 impl<const D: usize> Coupler<D> {
@@ -45,7 +59,28 @@ impl<const D: usize> Coupler<D> {
             intervals: 0,
             wait_seconds: 0.0,
             bytes_sent: 0,
+            stop_flag: None,
+            signalled: false,
         }
+    }
+
+    /// The progress to save.
+    pub fn state(&self) -> CouplingState {
+        CouplingState {
+            intervals: self.intervals,
+            time: self.time,
+        }
+    }
+
+    /// Continue from saved progress.
+    pub fn resume(&mut self, s: CouplingState) {
+        self.intervals = s.intervals;
+        self.time = s.time;
+    }
+
+    /// Whether a worker was asked to stop by a signal (macro ranks; seen in the replies).
+    pub fn workers_signalled(&self) -> bool {
+        self.signalled
     }
 
     /// Whether this rank belongs to the macro group.
@@ -79,9 +114,18 @@ impl<const D: usize> Coupler<D> {
         let (span, time) = (self.span, self.time);
         let batch = &mut self.batch;
         let mut outcome = Outcome::Go;
+        let signalled = self
+            .stop_flag
+            .as_ref()
+            .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed));
         let replies = self.transport.interval(outgoing, &mut |req| {
-            let (rep, o) = batch.serve(req, span, time);
+            let (mut rep, o) = batch.serve(req, span, time);
             outcome = o;
+            if signalled {
+                for r in rep.iter_mut().filter(|r| r.first() == Some(&GO)) {
+                    r[0] = SIGNALLED;
+                }
+            }
             rep
         });
         let own = self.batch.busy_seconds - busy0;
@@ -110,7 +154,9 @@ impl<const D: usize> Coupler<D> {
         let mut failed = Vec::new();
         for (w, rep) in replies.unwrap_or_default().iter().enumerate() {
             let (status, a) = unpack_reply::<D>(rep);
-            if status != GO {
+            if status == SIGNALLED {
+                self.signalled = true;
+            } else if status != GO {
                 failed.push(w);
             }
             answers.extend(a);
@@ -126,8 +172,34 @@ impl<const D: usize> Coupler<D> {
         Ok(answers)
     }
 
-    /// Worker-only ranks: serve intervals until the macro group ends the run.
-    pub fn serve_until_stop(&mut self) -> Result<()> {
+    /// Macro ranks: ask every worker to write its part of the checkpoint of macro step
+    /// `step` (each calls the hook of [`Self::serve_until_stop`]; macro ranks write theirs
+    /// after this returns). A worker that has failed makes this an error.
+    pub fn begin_checkpoint(&mut self, step: u64) -> Result<()> {
+        let outgoing = vec![vec![CHECKPOINT, step as f64]; self.transport.workers()];
+        let (replies, _) = self.interval(Some(outgoing));
+        let failed: Vec<usize> = replies
+            .unwrap_or_default()
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.first() != Some(&CHECKPOINT))
+            .map(|(w, _)| w)
+            .collect();
+        if !failed.is_empty() {
+            return Err(Error::numerics(format!(
+                "micro simulation(s) on rank(s) {failed:?} failed before the checkpoint at                  t = {} (their messages are above)",
+                self.time
+            )));
+        }
+        Ok(())
+    }
+
+    /// Worker-only ranks: serve intervals until the macro group ends the run, calling
+    /// `checkpoint(step, self)` whenever the macro ranks write a checkpoint.
+    pub fn serve_until_stop(
+        &mut self,
+        checkpoint: &mut dyn FnMut(u64, &Self) -> Result<()>,
+    ) -> Result<()> {
         loop {
             let (_, outcome) = self.interval(None);
             match outcome {
@@ -135,6 +207,7 @@ impl<const D: usize> Coupler<D> {
                     self.time += self.span;
                     self.intervals += 1;
                 }
+                Outcome::Checkpoint(step) => checkpoint(step, self)?,
                 Outcome::Stop => break,
                 Outcome::Failed => {
                     return Err(self.batch.failure().cloned().unwrap_or_else(|| {

@@ -5,7 +5,8 @@
 //! micro simulations that worker holds for this macro rank's particles; possibly empty),
 //! every worker answers each macro rank with one buffer (the averaged stresses), so the
 //! traffic is one message per macro-rank/worker pair and O(macro particles) in total. The
-//! first f64 of every buffer is a status word ([`GO`], [`STOP`], [`FAILED`]).
+//! first f64 of every buffer is a status word ([`GO`], [`STOP`], [`FAILED`],
+//! [`CHECKPOINT`]; a worker's reply may say [`SIGNALLED`] instead of [`GO`]).
 
 /// Status: the interval goes ahead.
 pub const GO: f64 = 0.0;
@@ -13,6 +14,12 @@ pub const GO: f64 = 0.0;
 pub const STOP: f64 = 1.0;
 /// Status: the sender failed (its own message is in the log); everyone stops.
 pub const FAILED: f64 = 2.0;
+/// Status: no interval; every rank writes its part of checkpoint `request[1]` (the macro
+/// step) collectively, then the run goes on.
+pub const CHECKPOINT: f64 = 3.0;
+/// Reply status: the interval went ahead, and this worker was asked to stop (SIGTERM or
+/// SIGUSR1): the macro ranks checkpoint and stop.
+pub const SIGNALLED: f64 = 4.0;
 
 /// The world as the coupling sees it: `macro_ranks` macro ranks (world ranks 0..M) and
 /// `workers` workers (every world rank, so macro ranks hold micro simulations too).

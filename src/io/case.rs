@@ -63,6 +63,51 @@ pub struct Case {
     /// Tensile test of a film between two walls (scene `tensile`).
     #[serde(default)]
     pub tensile: Option<TensileSpec>,
+    /// When checkpoints are written and how many are kept (scene `tensile`; parallel HDF5
+    /// files in `<out>/checkpoints/`, continued with `--restart FILE|latest`). A SIGTERM or
+    /// SIGUSR1 always writes a last checkpoint and stops with exit code 5.
+    #[serde(default)]
+    pub checkpoint: CheckpointSpec,
+}
+
+/// Checkpoints of a macroscale run (parallel HDF5 in `<out>/checkpoints/`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointSpec {
+    /// Simulated time between checkpoints (absent: none by simulated time); written at the
+    /// first step end past each multiple, so it never changes the steps.
+    #[serde(default)]
+    pub every: Option<f64>,
+    /// Wall-clock seconds between checkpoints (absent: none by wall time; rank 0's clock
+    /// decides for all).
+    #[serde(default)]
+    pub every_wall: Option<f64>,
+    /// Complete checkpoints kept (the newest); a crash never removes the last good one.
+    #[serde(default = "default_keep")]
+    pub keep: usize,
+    /// Write a checkpoint when the run ends, so that it can be extended (raise
+    /// tensile.final_strain and pass --restart latest).
+    #[serde(default = "default_true")]
+    pub at_end: bool,
+}
+
+impl Default for CheckpointSpec {
+    fn default() -> Self {
+        CheckpointSpec {
+            every: None,
+            every_wall: None,
+            keep: default_keep(),
+            at_end: true,
+        }
+    }
+}
+
+fn default_keep() -> usize {
+    2
+}
+
+fn default_true() -> bool {
+    true
 }
 
 /// The macroscale medium: each key left out takes the value of [sdpd].
@@ -222,7 +267,8 @@ pub struct TensileSpec {
     /// Strain between rows of `tensile.csv`.
     #[serde(default = "default_sample_strain")]
     pub sample_strain: f64,
-    /// Strains at which field snapshots `fields-NNNN.vtk` are written, increasing.
+    /// Strains at which field snapshots `fields-NNNN.vtk` are written, increasing (those
+    /// beyond final_strain are taken when a restart extends the run).
     #[serde(default)]
     pub snapshot_strains: Vec<f64>,
     /// Clumping guard: smallest allowed pair distance in particle spacings.

@@ -4,10 +4,6 @@ use crate::{Error, Result};
 use clap::Parser;
 use std::path::{Path, PathBuf};
 
-/// Message and exit code (2) for `--restart` until checkpoints exist.
-pub const RESTART_NOT_IMPLEMENTED: &str =
-    "restart from checkpoints is not implemented yet (checkpoint issue); run without --restart";
-
 /// lhmm-mpi: MPI-distributed SDPD multiscale simulator (LHMM for pressure-sensitive
 /// adhesives). Runs one TOML case; `--keys` lists every key a case accepts.
 #[derive(Debug, Clone, Parser)]
@@ -31,9 +27,16 @@ pub struct Cli {
     #[arg(long)]
     pub check: bool,
 
-    /// Continue from a checkpoint file, or `latest` (not implemented yet).
+    /// Continue from a checkpoint file, or `latest` (the newest complete one in
+    /// `<out>/checkpoints`), bit for bit as the run that was never interrupted, on any
+    /// number of ranks. Changing the physics (a `--set` or an edited case) is refused.
     #[arg(long, value_name = "FILE|latest")]
     pub restart: Option<String>,
+
+    /// With --restart: continue even though the case's physics differs from the
+    /// checkpoint's (the keys that differ are logged).
+    #[arg(long, requires = "restart")]
+    pub force: bool,
 
     /// Print the reference of every case key (Markdown) and exit.
     #[arg(long)]
@@ -60,13 +63,5 @@ impl Cli {
             .filter(|s| !s.is_empty())
             .unwrap_or_else(|| "case".to_string());
         Ok(Path::new("runs").join(stem))
-    }
-
-    /// Options this build accepts but cannot honour yet.
-    pub fn reject_unsupported(&self) -> Result<()> {
-        if self.restart.is_some() {
-            return Err(Error::case("--restart", RESTART_NOT_IMPLEMENTED));
-        }
-        Ok(())
     }
 }

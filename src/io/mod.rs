@@ -7,7 +7,9 @@
 //! dotted key (exit code 2), except an unreadable file ([`Error::Io`], naming the path).
 
 pub mod case;
+pub mod checkpoint;
 pub mod cli;
+pub mod h5;
 pub mod output;
 pub mod overrides;
 pub mod reference;

@@ -179,6 +179,14 @@ pub const SECTIONS: &[SectionDoc] = &[
         doc: "The macroscale medium of scenes `channel` and `tensile` when it differs from [sdpd] \
               (which then describes the micro SDPD box).",
     },
+    SectionDoc {
+        path: "checkpoint",
+        required: false,
+        array: false,
+        doc: "When checkpoints are written and how many are kept (scene `tensile`; parallel \
+              HDF5 files in `<out>/checkpoints/`, continued with `--restart FILE|latest`). A \
+              SIGTERM or SIGUSR1 always writes a last checkpoint and stops with exit code 5.",
+    },
 ];
 
 /// Scene names accepted by `scene`.
@@ -848,8 +856,9 @@ pub const KEYS: &[KeyDoc] = &[
         "tensile.snapshot_strains",
         FloatArray,
         Some("[]"),
-        "each in [0, final_strain], increasing",
-        "Strains at which field snapshots `fields-NNNN.vtk` are written, increasing.",
+        "each in [0, 20], increasing",
+        "Strains at which field snapshots `fields-NNNN.vtk` are written, increasing (those \
+         beyond final_strain are taken when a restart extends the run).",
     ),
     key(
         "tensile.min_distance",
@@ -914,6 +923,38 @@ pub const KEYS: &[KeyDoc] = &[
         None,
         "finite",
         "Macroscale background pressure of the Tait equation (absent: sdpd.p_background).",
+    ),
+    // [checkpoint]
+    key(
+        "checkpoint.every",
+        Float,
+        None,
+        "> 0",
+        "Simulated time between checkpoints (absent: none by simulated time); written at the \
+         first step end past each multiple, so it never changes the steps.",
+    ),
+    key(
+        "checkpoint.every_wall",
+        Float,
+        None,
+        "> 0",
+        "Wall-clock seconds between checkpoints (absent: none by wall time; rank 0's clock \
+         decides for all).",
+    ),
+    key(
+        "checkpoint.keep",
+        UInt,
+        Some("2"),
+        "1 to 1000",
+        "Complete checkpoints kept (the newest); a crash never removes the last good one.",
+    ),
+    key(
+        "checkpoint.at_end",
+        Bool,
+        Some("true"),
+        "true or false",
+        "Write a checkpoint when the run ends, so that it can be extended (raise \
+         tensile.final_strain and pass --restart latest).",
     ),
 ];
 

@@ -385,6 +385,35 @@ impl Case {
         }
         self.validate_coupling()?;
         self.validate_macro()?;
+        self.validate_checkpoint()?;
+        Ok(())
+    }
+
+    /// [checkpoint]: intervals positive, keep in range; only the tensile scene writes them.
+    fn validate_checkpoint(&self) -> Result<()> {
+        let c = &self.checkpoint;
+        if let Some(e) = c.every {
+            positive("checkpoint.every", e)?;
+        }
+        if let Some(w) = c.every_wall {
+            positive("checkpoint.every_wall", w)?;
+        }
+        in_range("checkpoint.keep", c.keep, 1, 1000)?;
+        let given = c.every.is_some() || c.every_wall.is_some();
+        if given && self.scene != SceneKind::Tensile {
+            return Err(Error::case(
+                if c.every.is_some() {
+                    "checkpoint.every"
+                } else {
+                    "checkpoint.every_wall"
+                },
+                format!(
+                    "checkpoints are written by scene `tensile` only, not `{:?}`; remove \
+                     [checkpoint]",
+                    self.scene
+                ),
+            ));
+        }
         Ok(())
     }
 
@@ -1000,7 +1029,8 @@ impl Case {
         )?;
         for (i, &e) in t.snapshot_strains.iter().enumerate() {
             let key = format!("tensile.snapshot_strains[{i}]");
-            in_closed(&key, e, 0.0, t.final_strain)?;
+            // Beyond final_strain is allowed: taken when a restart extends the run.
+            in_closed(&key, e, 0.0, 20.0)?;
             if i > 0 && e <= t.snapshot_strains[i - 1] {
                 return Err(Error::case(
                     key,

@@ -172,10 +172,12 @@ impl World {
             Color::undefined()
         };
         let group = self.comm().split_by_color(color);
+        let macro_group = group.as_ref().map(|g| g.duplicate());
         let macro_comm =
             group.map(|c| crate::continuum::comm::Comm::new(macro_comm::MpiMacroComm::new(c)));
         Ok(Roles {
             macro_comm,
+            macro_group,
             transport: Box::new(coupling_comm::MpiCoupling::new(self.comm(), macro_ranks)),
         })
     }
@@ -185,6 +187,9 @@ impl World {
 pub struct Roles {
     /// The macro group's communicator (`Some` on macro ranks).
     pub macro_comm: Option<crate::continuum::comm::Comm>,
+    /// The same group as a raw MPI communicator, for collective file I/O (`Some` on macro
+    /// ranks).
+    pub macro_group: Option<mpi::topology::SimpleCommunicator>,
     /// The coupling's messages (every rank is a worker).
     pub transport: Box<dyn crate::coupling::transport::CouplingTransport>,
 }

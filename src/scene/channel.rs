@@ -144,9 +144,13 @@ fn run_coupled<const D: usize>(
     coupled::check_coupling_interval(case, p.h_factor * p.height / p.ny as f64, p.rho0)?;
     let n_polymer = fluid_count::<D>(p) as u64;
     let roles = coupled::roles(case, world, n_polymer as usize)?;
-    let mut coupler = coupled::coupler::<D>(case, world, roles.transport, n_polymer)?;
+    let mut coupler = coupled::coupler::<D>(case, world, roles.transport, n_polymer, None)?;
     let Some(comm) = roles.macro_comm else {
-        coupler.serve_until_stop()?;
+        coupler.serve_until_stop(&mut |_, _| {
+            Err(crate::Error::Parallel(
+                "scene `channel` writes no checkpoints".into(),
+            ))
+        })?;
         return Ok(None);
     };
     let mut s = match build::<D>(p, comm) {

@@ -9,8 +9,9 @@ use crate::continuum::gradient::GradientOptions;
 use crate::continuum::system::ContinuumSystem;
 use crate::continuum::tensile::{Film, PolymerSource};
 use crate::coupling::batch::MicroBatch;
-use crate::coupling::coupler::Coupler;
+use crate::coupling::coupler::{Coupler, CouplingState};
 use crate::coupling::placement::Placement;
+use crate::io::checkpoint::Checkpoint;
 use crate::io::Case;
 use crate::micro::registry;
 use crate::parallel::{Roles, World};
@@ -150,11 +151,15 @@ pub const MAX_COUPLING_NUMBER: f64 = 0.0625;
 
 /// The coupling of this rank for macro particles `0..n_polymer` (global ids): placement by
 /// cost over all ranks, this rank's micro simulations built, and the transport.
+///
+/// With `restart`, every micro simulation is restored from the checkpoint instead (wherever
+/// it was placed when written) and the coupling continues from the saved progress.
 pub fn coupler<const D: usize>(
     case: &Case,
     world: &World,
     roles_transport: Box<dyn crate::coupling::transport::CouplingTransport>,
     n_polymer: u64,
+    restart: Option<(&Checkpoint, CoupledState)>,
 ) -> Result<Coupler<D>> {
     let scaling = case.coupling_scaling()?;
     let span = case
@@ -183,7 +188,12 @@ pub fn coupler<const D: usize>(
         .micro
         .as_ref()
         .is_some_and(|m| m.model == crate::io::case::ModelKind::Network);
-    let models = if network {
+    let models = if let Some((c, _)) = &restart {
+        let restored = restored_models::<D>(case, c, &mine, network);
+        let status = restored.as_ref().map(|_| ()).map_err(|e| e.clone());
+        crate::io::checkpoint::agree(&world.comm(), status)?;
+        restored?
+    } else if network {
         network_models::<D>(case, world, &mine)?
     } else {
         let mut models = BTreeMap::new();
@@ -202,7 +212,58 @@ pub fn coupler<const D: usize>(
     if let Some(c) = &case.coupling {
         batch.inject_failure = c.fail_particle.map(|id| (id, c.fail_time));
     }
-    Ok(Coupler::new(roles_transport, placement, batch, span, 0.0))
+    let mut coupler = Coupler::new(roles_transport, placement, batch, span, 0.0);
+    if let Some((_, st)) = restart {
+        coupler.resume(st.coupling);
+    }
+    Ok(coupler)
+}
+
+/// This worker's micro simulations `mine` restored from checkpoint `c`.
+fn restored_models<const D: usize>(
+    case: &Case,
+    c: &Checkpoint,
+    mine: &[u64],
+    network: bool,
+) -> Result<BTreeMap<u64, Box<dyn crate::micro::model::MicroModel<D>>>> {
+    use crate::micro::model::{MicroModel, ModelState};
+    let index = c.micro_index()?;
+    let mut models: BTreeMap<u64, Box<dyn MicroModel<D>>> = BTreeMap::new();
+    for &id in mine {
+        let entry = index.get(&id).ok_or_else(|| {
+            crate::Error::Io(format!(
+                "checkpoint `{}` holds no micro simulation of macro particle {id}",
+                c.path().display()
+            ))
+        })?;
+        let state = ModelState::from_bytes(&c.micro_state(*entry)?)?;
+        let model: Box<dyn MicroModel<D>> = if network {
+            Box::new(registry::network_from_state::<D>(case, id, &state)?)
+        } else {
+            let mut m = registry::build::<D>(case, id)?;
+            m.restore(&state)?;
+            m
+        };
+        models.insert(id, model);
+    }
+    Ok(models)
+}
+
+/// The coupled polymer source's progress in a checkpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct CoupledState {
+    /// The coupling's counters.
+    pub coupling: CouplingState,
+    /// Mean broken-bond fraction at the last update.
+    pub broken: f64,
+}
+
+impl CoupledState {
+    /// Read a state saved by [`CoupledPolymer`].
+    pub fn parse(text: &str) -> Result<Self> {
+        serde_json::from_str(text)
+            .map_err(|e| crate::Error::Io(format!("checkpoint: unreadable coupling progress: {e}")))
+    }
 }
 
 /// The realization (template) of macro particle `id`: drawn at random, keyed by the case
@@ -429,6 +490,25 @@ impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
 
     fn broken_fraction(&self) -> f64 {
         self.broken
+    }
+
+    fn checkpoint(&mut self, step: u64) -> Result<(crate::io::checkpoint::MicroStates, String)> {
+        self.coupler.begin_checkpoint(step)?;
+        let state = CoupledState {
+            coupling: self.coupler.state(),
+            broken: self.broken,
+        };
+        let text = serde_json::to_string(&state).map_err(|e| crate::Error::Io(e.to_string()))?;
+        Ok((self.coupler.batch().states(), text))
+    }
+
+    fn resume(&mut self, state: &str) -> Result<()> {
+        self.broken = CoupledState::parse(state)?.broken;
+        Ok(())
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.coupler.workers_signalled()
     }
 }
 

@@ -2,6 +2,7 @@
 //! in [`run`]'s dispatch.
 
 pub mod channel;
+pub mod checkpoints;
 pub mod coupled;
 pub mod form;
 pub mod model_shear;
@@ -46,6 +47,10 @@ pub struct RunOptions {
     pub out_dir: PathBuf,
     /// The resolved case (after `--set` overrides) as TOML, copied into the output directory.
     pub resolved_case_toml: String,
+    /// Continue from this checkpoint (a file, or `latest` in `<out_dir>/checkpoints`).
+    pub restart: Option<String>,
+    /// Restart even when the case's physics differs from the checkpoint's.
+    pub force: bool,
 }
 
 /// Validate the physics of a case (time-step limits included) and compute its derived
@@ -169,6 +174,15 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
 /// outputs (`case.toml`, `summary.json`). Every rank returns the same outcome.
 pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
     let start = Instant::now();
+    if opts.restart.is_some() && case.scene != SceneKind::Tensile {
+        return Err(Error::case(
+            "--restart",
+            format!(
+                "scene `{}` writes no checkpoints; only scene `tensile` can be restarted",
+                format!("{:?}", case.scene).to_lowercase()
+            ),
+        ));
+    }
     prepare_dir(&opts.out_dir)?;
     if world.rank() == 0 {
         std::fs::write(opts.out_dir.join("case.toml"), &opts.resolved_case_toml)?;
@@ -179,7 +193,7 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
     let micro_scene = match case.scene {
         SceneKind::Form => Some(form::run(case, world, &opts.out_dir)?),
         SceneKind::Channel => Some(channel::run(case, world, &opts.out_dir)?),
-        SceneKind::Tensile => Some(tensile::run(case, world, &opts.out_dir)?),
+        SceneKind::Tensile => Some(tensile::run(case, world, opts)?),
         SceneKind::Saos => Some(saos::run(case, world, &opts.out_dir)?),
         SceneKind::Shear if case.micro.is_some() => {
             Some(model_shear::run(case, world, &opts.out_dir)?)

@@ -9,14 +9,18 @@
 //! The medium is [sdpd] (eta, zeta, c, rho0, p_background, kernel); its h and mass are not
 //! used (h = tensile.h_factor x dx, m = rho0 dx dy).
 
+use super::checkpoints::{self, Checkpointer};
 use super::coupled;
+use super::coupled::CoupledState;
+use super::RunOptions;
 use crate::continuum::comm::Comm;
 use crate::continuum::decomp::Record;
 use crate::continuum::tensile::{
-    build, fluid_count, run_film_with, Film, NewtonianPolymer, Observer, PolymerSource,
+    build, fluid_count, run_film_from, Film, NewtonianPolymer, Observer, PolymerSource, Progress,
     RemedyChoice, Sample, TensileParams,
 };
 use crate::io::case::RemedyKind;
+use crate::io::checkpoint::{Checkpoint, Part};
 use crate::io::output::{write_vtk_points, Csv, VtkField};
 use crate::io::Case;
 use crate::parallel::World;
@@ -136,32 +140,108 @@ pub fn plan_lines(case: &Case) -> Result<Vec<(String, String)>> {
 ///
 /// With a [micro] model every fluid particle carries a micro simulation (the macro ranks
 /// `run.macro_ranks`, default rank 0 alone, and every rank holds micro simulations).
-pub fn run(case: &Case, world: &World, out: &Path) -> Result<Option<serde_json::Value>> {
+pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde_json::Value>> {
+    let out = opts.out_dir.as_path();
     let p = params(case)?;
     let n_fluid = fluid_count::<2>(&p)?;
     let roles = coupled::roles(case, world, n_fluid)?;
     let writes = world.rank() == 0;
-    if !case.is_coupled() {
-        let Some(comm) = roles.macro_comm else {
-            return Ok(None);
-        };
-        let v = one(case, out, comm, writes, &mut NewtonianPolymer)?;
+    let coupled_run = case.is_coupled();
+    // Every rank holding state writes its part of the checkpoints: all ranks of a coupled
+    // run (each holds micro simulations), the macro ranks of a Newtonian one.
+    let io = if coupled_run {
+        Some(world.comm())
+    } else {
+        roles.macro_group
+    };
+    let Some(io) = io else {
+        return Ok(None);
+    };
+    let layout = (world.size(), coupled::macro_ranks(case, world, n_fluid));
+    let mut ck = Checkpointer::new(case, out, &opts.resolved_case_toml, io, "tensile", layout)?;
+    let restart = match &opts.restart {
+        Some(arg) => Some(ck.open(arg, opts.force)?),
+        None => {
+            if writes {
+                ck.clear_earlier_run();
+            }
+            None
+        }
+    };
+    let state = restart
+        .as_ref()
+        .map(|c| SceneState::parse(&c.header.scene_state))
+        .transpose()?;
+    if !coupled_run {
+        let comm = roles
+            .macro_comm
+            .ok_or_else(|| crate::Error::Parallel("a macro rank without its group".into()))?;
+        let resume = restart.as_ref().zip(state);
+        let v = one(
+            case,
+            out,
+            comm,
+            writes,
+            &mut NewtonianPolymer,
+            &mut ck,
+            resume,
+        )?;
         return Ok(writes.then_some(v));
     }
     coupled::check_coupling_interval(case, p.h_factor * p.width / p.nx as f64, p.rho0)?;
     let n_polymer = n_fluid as u64;
-    let mut coupler = coupled::coupler::<2>(case, world, roles.transport, n_polymer)?;
+    let from = match (&restart, &state) {
+        (Some(c), Some(st)) => Some((c, CoupledState::parse(&st.source)?)),
+        _ => None,
+    };
+    let mut coupler = coupled::coupler::<2>(case, world, roles.transport, n_polymer, from)?;
+    coupler.stop_flag = Some(checkpoints::stop_flag());
     let Some(comm) = roles.macro_comm else {
-        coupler.serve_until_stop()?;
+        coupler.serve_until_stop(&mut |step, c| {
+            let part = Part {
+                micro: c.batch().states(),
+                ..Part::default()
+            };
+            let header = ck.header(0.0, step, String::new());
+            ck.write(&header, &part).map(|_| ())
+        })?;
         return Ok(None);
     };
     let mut source = coupled::CoupledPolymer::new(&mut coupler);
-    let r = one(case, out, comm, writes, &mut source);
+    let r = one(
+        case,
+        out,
+        comm,
+        writes,
+        &mut source,
+        &mut ck,
+        restart.as_ref().zip(state),
+    );
     let costs = source.costs();
-    coupler.finish(r.is_ok());
+    // A stop on a signal is a clean end for the workers.
+    coupler.finish(r.is_ok() || matches!(r, Err(crate::Error::Interrupted(_))));
     let mut v = r?;
     v["coupling"] = serde_json::json!(costs);
     Ok(writes.then_some(v))
+}
+
+/// What the tensile scene saves in a checkpoint besides the particles and the micro
+/// simulations.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct SceneState {
+    /// The loop's progress.
+    pub progress: Progress,
+    /// The polymer source's own progress (JSON, see [`PolymerSource::checkpoint`]).
+    pub source: String,
+    /// The snapshots written so far (for `summary.json`).
+    pub snapshots: Vec<serde_json::Value>,
+}
+
+impl SceneState {
+    fn parse(text: &str) -> Result<Self> {
+        serde_json::from_str(text)
+            .map_err(|e| crate::Error::Io(format!("checkpoint: unreadable tensile progress: {e}")))
+    }
 }
 
 /// The tables rank 0 writes.
@@ -170,25 +250,23 @@ struct Files {
     diag: Csv,
 }
 
-struct Writer {
+struct Writer<'a> {
     files: Option<Files>,
     dir: PathBuf,
     snapshots: Vec<serde_json::Value>,
+    checkpoints: &'a mut Checkpointer,
 }
 
-impl Observer<2> for Writer {
-    fn sample(&mut self, _film: &Film<2>, s: &Sample) -> Result<()> {
-        let Some(f) = self.files.as_mut() else {
-            return Ok(());
-        };
-        f.csv.row(&[
+impl Files {
+    fn row(&mut self, s: &Sample) -> Result<()> {
+        self.csv.row(&[
             s.time,
             s.strain,
             s.stress,
             s.width_ratio,
             s.broken_bond_fraction,
         ])?;
-        f.diag.row(&[
+        self.diag.row(&[
             s.time,
             s.strain,
             s.stress_estimate,
@@ -199,6 +277,56 @@ impl Observer<2> for Writer {
             s.density_range[0],
             s.density_range[1],
         ])
+    }
+}
+
+impl Observer<2> for Writer<'_> {
+    fn sample(&mut self, _film: &Film<2>, s: &Sample) -> Result<()> {
+        match self.files.as_mut() {
+            Some(f) => f.row(s),
+            None => Ok(()),
+        }
+    }
+
+    fn after_step(
+        &mut self,
+        film: &Film<2>,
+        progress: &Progress,
+        source: &mut dyn PolymerSource<2>,
+        last: bool,
+    ) -> Result<()> {
+        let sys = &film.system;
+        let (write, stop) =
+            self.checkpoints
+                .decide(sys.comm(), sys.time, last, source.stop_requested());
+        if !write {
+            return Ok(());
+        }
+        let (micro, source_state) = source.checkpoint(progress.steps)?;
+        let (records, dynamics, globals) = sys.checkpoint_part();
+        let state = SceneState {
+            progress: progress.clone(),
+            source: source_state,
+            snapshots: self.snapshots.clone(),
+        };
+        let text = serde_json::to_string(&state).map_err(|e| crate::Error::Io(e.to_string()))?;
+        // The tables on disk never lag behind a checkpoint.
+        if let Some(f) = self.files.as_mut() {
+            f.csv.flush()?;
+            f.diag.flush()?;
+        }
+        let header = self.checkpoints.header(sys.time, progress.steps, text);
+        let part = Part {
+            records,
+            dynamics,
+            globals,
+            micro,
+        };
+        let path = self.checkpoints.write(&header, &part)?;
+        if stop {
+            return Err(Checkpointer::interrupted(&path, sys.time));
+        }
+        Ok(())
     }
 
     fn snapshot(&mut self, film: &Film<2>, s: &Sample, index: usize) -> Result<()> {
@@ -273,6 +401,8 @@ fn one(
     comm: Comm,
     writes: bool,
     source: &mut dyn PolymerSource<2>,
+    checkpoints: &mut Checkpointer,
+    resume: Option<(&Checkpoint, SceneState)>,
 ) -> Result<serde_json::Value> {
     let p = params(case)?;
     let eta_p = if case.is_coupled() {
@@ -290,6 +420,26 @@ fn one(
         );
     }
     let mut film = build::<2>(&p, comm)?;
+    let (progress, snapshots) = match resume {
+        Some((c, st)) => {
+            film.system
+                .restore(&c.records()?, &c.dynamics()?, &c.globals()?)?;
+            source.resume(&st.source)?;
+            if writes {
+                log::info!(
+                    "restarted from {} at t = {:.6}, strain {:.4}, step {} (written on {} \
+                     rank(s))",
+                    c.path().display(),
+                    c.header.time,
+                    film.strain(),
+                    c.header.step,
+                    c.header.ranks
+                );
+            }
+            (Some(st.progress), st.snapshots)
+        }
+        None => (None, Vec::new()),
+    };
     let files = if writes {
         Some(Files {
             csv: Csv::create(
@@ -320,13 +470,21 @@ fn one(
     } else {
         None
     };
+    let mut files = files;
+    if let (Some(f), Some(pr)) = (files.as_mut(), &progress) {
+        // The tables again up to the checkpoint: the same bits as the run never stopped.
+        for s in &pr.samples {
+            f.row(s)?;
+        }
+    }
     let mut w = Writer {
         files,
         dir: out.to_path_buf(),
-        snapshots: Vec::new(),
+        snapshots,
+        checkpoints,
     };
     let start = std::time::Instant::now();
-    let res = run_film_with(&mut film, &mut w, source)?;
+    let res = run_film_from(&mut film, &mut w, source, progress)?;
     if let Some(f) = w.files.as_mut() {
         f.csv.flush()?;
         f.diag.flush()?;

@@ -1,0 +1,196 @@
+//! When a macroscale run writes its checkpoints, and the stop on SIGTERM/SIGUSR1.
+//!
+//! The schedule is decided on the macro ranks after every step, collectively: by simulated
+//! time (`checkpoint.every`: at the first step end past each multiple, so the steps never
+//! change), by wall time (`checkpoint.every_wall`, rank 0's clock) and when a signal arrived
+//! on any rank (then the run stops after the checkpoint with [`Error::Interrupted`], exit
+//! code 5: a batch system's time limit, Slurm's `--signal`). The file itself is written by
+//! every rank holding part of the state ([`crate::io::checkpoint`]).
+
+use crate::continuum::comm::Comm;
+use crate::io::checkpoint::{self, CaseIdentity, Checkpoint, Header, Part, Store};
+use crate::io::Case;
+use crate::{Error, Result};
+use mpi::topology::SimpleCommunicator;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+use std::time::Instant;
+
+/// The process's stop flag, raised by SIGTERM or SIGUSR1 (handlers installed on first use;
+/// a second SIGTERM while the flag is up ends the process at once, as a plain one would).
+pub fn stop_flag() -> Arc<AtomicBool> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        use signal_hook::consts::{SIGTERM, SIGUSR1};
+        let installed = signal_hook::flag::register_conditional_shutdown(SIGTERM, 1, flag.clone())
+            .and_then(|_| signal_hook::flag::register(SIGTERM, flag.clone()))
+            .and_then(|_| signal_hook::flag::register(SIGUSR1, flag.clone()));
+        if let Err(e) = installed {
+            log::warn!("cannot install the SIGTERM/SIGUSR1 handlers ({e}); a signal then ends the run without a checkpoint");
+        }
+        flag
+    })
+    .clone()
+}
+
+/// The checkpoints of one run as every rank holding state sees them.
+pub struct Checkpointer {
+    store: Store,
+    identity: CaseIdentity,
+    io: SimpleCommunicator,
+    every: Option<f64>,
+    every_wall: Option<f64>,
+    at_end: bool,
+    last_wall: Instant,
+    last_time: f64,
+    flag: Arc<AtomicBool>,
+    scene: &'static str,
+    dim: usize,
+    ranks: usize,
+    macro_ranks: usize,
+    /// Checkpoints written by this run, with the wall time each took [s].
+    pub written: Vec<(PathBuf, f64)>,
+}
+
+impl Checkpointer {
+    /// The checkpoints of `case` (resolved TOML `resolved`) written into `<out>/checkpoints`
+    /// by the ranks of `io` (every rank holding state); the run has `ranks` ranks of which
+    /// `macro_ranks` hold the macroscale.
+    pub fn new(
+        case: &Case,
+        out: &Path,
+        resolved: &str,
+        io: SimpleCommunicator,
+        scene: &'static str,
+        (ranks, macro_ranks): (usize, usize),
+    ) -> Result<Self> {
+        let c = &case.checkpoint;
+        Ok(Checkpointer {
+            store: Store::new(out, c.keep),
+            identity: checkpoint::identity(resolved)?,
+            io,
+            every: c.every,
+            every_wall: c.every_wall,
+            at_end: c.at_end,
+            last_wall: Instant::now(),
+            last_time: 0.0,
+            flag: stop_flag(),
+            scene,
+            dim: case.dim,
+            ranks,
+            macro_ranks,
+            written: Vec::new(),
+        })
+    }
+
+    /// The checkpoint `--restart` names (`latest` or a file), opened and checked on every
+    /// rank of `io`; refused everywhere if refused anywhere. Sets the time schedule to
+    /// continue from it.
+    pub fn open(&mut self, arg: &str, force: bool) -> Result<Checkpoint> {
+        let opened = checkpoint::resolve(arg, &self.store, &self.identity, force);
+        let status = opened.as_ref().map(|_| ()).map_err(|e| e.clone());
+        checkpoint::agree(&self.io, status)?;
+        let c = opened?;
+        if c.header.scene != self.scene || c.header.dim != self.dim {
+            return Err(Error::case(
+                "--restart",
+                format!(
+                    "checkpoint `{}` is of a {}D `{}` run, this case is a {}D `{}`",
+                    c.path().display(),
+                    c.header.dim,
+                    c.header.scene,
+                    self.dim,
+                    self.scene
+                ),
+            ));
+        }
+        self.last_time = c.header.time;
+        Ok(c)
+    }
+
+    /// A run that starts afresh (rank 0): the checkpoints of an earlier run in the same
+    /// directory are removed, so that `--restart latest` can never pick one of them up.
+    pub fn clear_earlier_run(&self) {
+        let old = self.store.list();
+        if !old.is_empty() {
+            log::warn!(
+                "a new run in this directory: removing {} checkpoint(s) of an earlier run \
+                 from {} (continue a run with --restart latest instead)",
+                old.len(),
+                self.store.dir.display()
+            );
+        }
+        for path in old {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+
+    /// After a step on the macro ranks (collective over `comm`): whether to write a
+    /// checkpoint now and whether to stop after it. `last`: the run is complete;
+    /// `workers_signalled`: a worker reported a signal.
+    pub fn decide(
+        &mut self,
+        comm: &Comm,
+        time: f64,
+        last: bool,
+        workers_signalled: bool,
+    ) -> (bool, bool) {
+        let signal = self.flag.load(Ordering::Relaxed) || workers_signalled;
+        let wall_due = comm.rank() == 0
+            && self
+                .every_wall
+                .is_some_and(|w| self.last_wall.elapsed().as_secs_f64() >= w);
+        let mut v = [f64::from(u8::from(signal)), f64::from(u8::from(wall_due))];
+        comm.max(&mut v);
+        let time_due = self
+            .every
+            .is_some_and(|e| (time / e).floor() > (self.last_time / e).floor());
+        self.last_time = time;
+        let stop = v[0] > 0.0 && !last;
+        let write = stop || v[1] > 0.0 || time_due || (last && (self.at_end || v[0] > 0.0));
+        (write, stop)
+    }
+
+    /// Write a checkpoint (collective over every rank holding state: macro ranks with
+    /// their `part` and `header`, worker-only ranks with their micro part and any header).
+    pub fn write(&mut self, header: &Header, part: &Part) -> Result<PathBuf> {
+        let start = Instant::now();
+        let path = checkpoint::write(&self.store, &self.io, &self.identity, header, part)?;
+        let seconds = start.elapsed().as_secs_f64();
+        self.last_wall = Instant::now();
+        if mpi::topology::Communicator::rank(&self.io) == 0 {
+            log::info!(
+                "checkpoint {} written in {seconds:.2} s (t = {:.6}, step {})",
+                path.display(),
+                header.time,
+                header.step
+            );
+        }
+        self.written.push((path.clone(), seconds));
+        Ok(path)
+    }
+
+    /// A header for this run at `time` and `step` with the scene's progress `state`.
+    pub fn header(&self, time: f64, step: u64, state: String) -> Header {
+        Header {
+            scene: self.scene.to_string(),
+            dim: self.dim,
+            time,
+            step,
+            ranks: self.ranks,
+            macro_ranks: self.macro_ranks,
+            scene_state: state,
+        }
+    }
+
+    /// The error that ends a run stopped by a signal after checkpoint `path`.
+    pub fn interrupted(path: &Path, time: f64) -> Error {
+        Error::Interrupted(format!(
+            "stopped by SIGTERM/SIGUSR1 at t = {time:.6} after writing checkpoint `{}`; \
+             continue with --restart latest",
+            path.display()
+        ))
+    }
+}
