@@ -1,0 +1,577 @@
+//! The Slurm job templates (`jobs/`) and `scripts/render-job`, without Slurm.
+//!
+//! Rendering: every template renders for the benchmark case at 1 and 4 nodes with one rank
+//! per core, lints with `bash -n`, and a bad command line, a missing case or a case that
+//! `lhmm-mpi --check` refuses is refused with a message. Chaining: the rendered
+//! `chain.sbatch` (and `array.sbatch`) run under bash with fake `sbatch`, `scancel`, `srun`
+//! and `mpirun` on PATH and a fake program that exits with a chosen code.
+
+use std::os::unix::fs::PermissionsExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_lhmm-mpi");
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+const CASE: &str = "cases/bench/coupled-network.toml";
+
+/// A fresh, empty temporary directory for one test.
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lhmm-jobs-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create temp dir");
+    dir
+}
+
+fn write_executable(path: &Path, text: &str) {
+    std::fs::write(path, text).expect("write script");
+    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// Run `scripts/render-job ARGS...` from the crate root (the singleton `--check` run of
+/// lhmm-mpi needs OpenMPI's permission to run as root, as in CI).
+fn render_job(args: &[&str]) -> Output {
+    Command::new(Path::new(ROOT).join("scripts/render-job"))
+        .current_dir(ROOT)
+        .args(args)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env_remove("LHMM_BINARY")
+        .output()
+        .expect("run scripts/render-job")
+}
+
+/// Assert the command failed (not crashed) and its stderr holds every one of `needles`.
+fn assert_refused(out: &Output, needles: &[&str]) {
+    let stderr = text(&out.stderr);
+    assert!(
+        !out.status.success(),
+        "expected a failure, got success\n{stderr}"
+    );
+    assert!(
+        out.stdout.is_empty(),
+        "a refused rendering printed a script"
+    );
+    for n in needles {
+        assert!(
+            stderr.contains(n),
+            "stderr does not mention {n:?}:\n{stderr}"
+        );
+    }
+}
+
+fn bash_n(path: &Path) {
+    let out = Command::new("bash")
+        .arg("-n")
+        .arg(path)
+        .output()
+        .expect("bash");
+    assert!(
+        out.status.success(),
+        "bash -n {}: {}",
+        path.display(),
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn check_jobs_renders_and_lints_every_template() {
+    let out = Command::new(Path::new(ROOT).join("scripts/check-jobs"))
+        .current_dir(ROOT)
+        .args(["--binary", BIN])
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .expect("run scripts/check-jobs");
+    let stdout = text(&out.stdout);
+    assert!(
+        out.status.success(),
+        "scripts/check-jobs failed\n{stdout}\n{}",
+        text(&out.stderr)
+    );
+    for name in ["marenostrum", "chain", "array"] {
+        for variant in ["1-srun", "4-srun", "1-mpirun"] {
+            assert!(
+                stdout.contains(&format!("ok   {name}-{variant}")),
+                "{name}-{variant} missing:\n{stdout}"
+            );
+        }
+    }
+}
+
+#[test]
+fn rendered_templates_have_one_rank_per_core_and_no_placeholders() {
+    let dir = temp_dir("render");
+    for template in ["marenostrum", "chain", "array"] {
+        for nodes in [1usize, 4] {
+            let n = nodes.to_string();
+            let out = render_job(&[
+                template,
+                CASE,
+                "--nodes",
+                &n,
+                "--binary",
+                BIN,
+                "--account",
+                "bsc99",
+                "--qos",
+                "gp_debug",
+                "--time",
+                "02:00:00",
+                "--max-jobs",
+                "5",
+            ]);
+            let script = text(&out.stdout);
+            let stderr = text(&out.stderr);
+            assert!(
+                out.status.success(),
+                "{template} at {nodes} nodes:\n{stderr}"
+            );
+            // The plan of `lhmm-mpi --check` is shown on stderr.
+            assert!(stderr.contains("case OK"), "no --check plan:\n{stderr}");
+            assert!(!script.contains("{{"), "placeholder left:\n{script}");
+            for line in [
+                format!("#SBATCH --nodes={nodes}"),
+                format!("#SBATCH --ntasks={}", nodes * 112),
+                "#SBATCH --ntasks-per-node=112".to_string(),
+                "#SBATCH --account=bsc99".to_string(),
+                "#SBATCH --qos=gp_debug".to_string(),
+                "#SBATCH --time=02:00:00".to_string(),
+                "#SBATCH --signal=TERM@300".to_string(),
+                "export OMP_NUM_THREADS=1".to_string(),
+                format!("BINARY=\"{BIN}\""),
+                "MODULES=\"gcc openmpi hdf5\"".to_string(),
+            ] {
+                assert!(
+                    script.lines().any(|l| l.trim() == line),
+                    "{template} at {nodes} nodes: no line {line:?}\n{script}"
+                );
+            }
+            assert!(script.contains("srun --cpu-bind=cores"));
+            if template == "array" {
+                assert!(script.contains("#SBATCH --array=1-5%1"));
+            }
+            let path = dir.join(format!("{template}-{nodes}.sbatch"));
+            std::fs::write(&path, &script).expect("write rendering");
+            bash_n(&path);
+        }
+    }
+    // Without --account the directive is left out rather than left empty.
+    let out = render_job(&["chain", CASE, "--nodes", "1", "--no-check"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let script = text(&out.stdout);
+    assert!(
+        !script.lines().any(|l| l.starts_with("#SBATCH --account")),
+        "{script}"
+    );
+    assert!(script.contains("# (no #SBATCH --account: render with --account"));
+    assert!(!script.contains("{{"), "{script}");
+}
+
+#[test]
+fn bad_command_lines_and_missing_cases_are_refused() {
+    let bin = ["--binary", BIN];
+    let with = |args: &[&'static str]| {
+        let mut v = args.to_vec();
+        v.extend_from_slice(&bin);
+        render_job(&v)
+    };
+    assert_refused(
+        &with(&["chain", CASE, "--nodes", "1", "--frobnicate", "3"]),
+        &["unknown option '--frobnicate'"],
+    );
+    assert_refused(
+        &with(&["chain", "cases/no-such-case.toml", "--nodes", "1"]),
+        &["case file 'cases/no-such-case.toml' not found"],
+    );
+    assert_refused(&with(&["chain", CASE]), &["--nodes N is required"]);
+    assert_refused(
+        &with(&["chain", CASE, "--nodes", "two"]),
+        &["--nodes must be a whole number >= 1, got 'two'"],
+    );
+    assert_refused(
+        &with(&["chain", CASE, "--nodes", "1", "--launcher", "aprun"]),
+        &["--launcher must be srun or mpirun, got 'aprun'"],
+    );
+    assert_refused(
+        &with(&["chain", CASE, "--nodes", "1", "--time", "90 minutes"]),
+        &["--time must be HH:MM:SS or D-HH:MM:SS"],
+    );
+    assert_refused(
+        &with(&["no-such-template", CASE, "--nodes", "1"]),
+        &["template 'no-such-template' not found", "chain"],
+    );
+    assert_refused(
+        &with(&[
+            "chain",
+            CASE,
+            "--nodes",
+            "1",
+            "--extra-args",
+            "--restart latest",
+        ]),
+        &["--extra-args must not contain --restart"],
+    );
+    assert_refused(
+        &render_job(&["chain", CASE, "--binary", BIN, "--nodes"]),
+        &["option --nodes needs a value"],
+    );
+
+    // A placeholder the renderer does not know, in a template of one's own.
+    let dir = temp_dir("unknown-placeholder");
+    let template = dir.join("mine.sbatch");
+    std::fs::write(
+        &template,
+        "#!/bin/bash\n#SBATCH --nodes={{NODES}}\n#SBATCH --partition={{PARTITION}}\n",
+    )
+    .expect("write template");
+    let out = render_job(&[
+        template.to_str().expect("utf-8"),
+        CASE,
+        "--nodes",
+        "1",
+        "--no-check",
+    ]);
+    assert_refused(&out, &["unknown placeholder(s) {{PARTITION}}"]);
+}
+
+#[test]
+fn a_case_that_fails_the_check_is_not_rendered() {
+    let dir = temp_dir("bad-case");
+    let case = dir.join("nope.toml");
+    std::fs::write(&case, "scene = \"nope\"\n").expect("write case");
+    let case = case.to_str().expect("utf-8");
+    let out = render_job(&["marenostrum", case, "--nodes", "1", "--binary", BIN]);
+    // lhmm-mpi's own message (the key and the allowed names), then why nothing is rendered.
+    assert_refused(&out, &["`scene`", "nope", "allowed", "not rendering"]);
+    assert_eq!(out.status.code(), Some(2), "lhmm-mpi's bad-input code");
+    // A --set of --extra-args is checked too.
+    let out = render_job(&[
+        "marenostrum",
+        CASE,
+        "--nodes",
+        "1",
+        "--binary",
+        BIN,
+        "--extra-args",
+        "--set coupling.t_coupling=-1",
+    ]);
+    assert_refused(&out, &["coupling.t_coupling", "not rendering"]);
+}
+
+/// Fake Slurm and a fake lhmm-mpi in a temporary directory; the rendered job runs against
+/// them under bash.
+struct FakeCluster {
+    dir: PathBuf,
+    bin: PathBuf,
+    log: PathBuf,
+    out: PathBuf,
+}
+
+/// The fake program: `--check` succeeds; a run logs its arguments, writes
+/// `OUT/summary.json` when FAKE_SUMMARY=1 and exits with FAKE_EXIT.
+const FAKE_PROGRAM: &str = r#"#!/bin/bash
+for a in "$@"; do
+    if [ "$a" = --check ]; then echo "case OK (fake)"; exit 0; fi
+done
+echo "$*" >>"$FAKE_LOG/program.log"
+out=""
+while [ $# -gt 0 ]; do
+    if [ "$1" = --out ]; then out="$2"; fi
+    shift
+done
+if [ "${FAKE_SUMMARY:-0}" = 1 ]; then echo '{}' >"$out/summary.json"; fi
+exit "${FAKE_EXIT:-0}"
+"#;
+
+/// `sbatch --parsable` prints JOBID;CLUSTER.
+const FAKE_SBATCH: &str = "#!/bin/bash\necho \"$*\" >>\"$FAKE_LOG/sbatch.log\"\necho '5001;mn5'\n";
+const FAKE_SCANCEL: &str = "#!/bin/bash\necho \"$*\" >>\"$FAKE_LOG/scancel.log\"\n";
+/// Drops the launcher's options (the program is the first argument holding a '/').
+const FAKE_LAUNCHER: &str = r#"#!/bin/bash
+echo "$(basename "$0") $*" >>"$FAKE_LOG/launcher.log"
+while [ $# -gt 0 ] && [[ "$1" != */* ]]; do shift; done
+exec "$@"
+"#;
+
+impl FakeCluster {
+    fn new(name: &str) -> Self {
+        let dir = temp_dir(name);
+        let bin = dir.join("bin");
+        let log = dir.join("log");
+        std::fs::create_dir_all(&bin).expect("bin dir");
+        std::fs::create_dir_all(&log).expect("log dir");
+        write_executable(&bin.join("fake-lhmm"), FAKE_PROGRAM);
+        write_executable(&bin.join("sbatch"), FAKE_SBATCH);
+        write_executable(&bin.join("scancel"), FAKE_SCANCEL);
+        write_executable(&bin.join("srun"), FAKE_LAUNCHER);
+        write_executable(&bin.join("mpirun"), FAKE_LAUNCHER);
+        let out = dir.join("out");
+        FakeCluster { dir, bin, log, out }
+    }
+
+    /// Render `template` against the fake program, no modules; returns the job's path.
+    fn render(&self, template: &str, extra: &[&str]) -> PathBuf {
+        let job = self.dir.join(format!("{template}.sbatch"));
+        let fake = self.bin.join("fake-lhmm");
+        let mut args = vec![
+            template,
+            CASE,
+            "--nodes",
+            "2",
+            "--modules",
+            "",
+            "--max-jobs",
+            "3",
+            "--binary",
+            fake.to_str().expect("utf-8"),
+            "--out",
+            self.out.to_str().expect("utf-8"),
+            "-o",
+            job.to_str().expect("utf-8"),
+        ];
+        args.extend_from_slice(extra);
+        let out = render_job(&args);
+        assert!(out.status.success(), "render-job: {}", text(&out.stderr));
+        job
+    }
+
+    /// Run the rendered `job` with bash as Slurm would (`args`: the chain link), the fake
+    /// program exiting with `code` (and writing summary.json when `summary`).
+    fn run(
+        &self,
+        job: &Path,
+        args: &[&str],
+        env: &[(&str, &str)],
+        code: i32,
+        summary: bool,
+    ) -> Output {
+        let _ = std::fs::remove_dir_all(&self.log);
+        std::fs::create_dir_all(&self.log).expect("log dir");
+        let path = format!(
+            "{}:{}",
+            self.bin.display(),
+            std::env::var("PATH").unwrap_or_default()
+        );
+        Command::new("bash")
+            .arg(job)
+            .args(args)
+            .current_dir(&self.dir)
+            .env("PATH", path)
+            .env("FAKE_LOG", &self.log)
+            .env("FAKE_EXIT", code.to_string())
+            .env("FAKE_SUMMARY", if summary { "1" } else { "0" })
+            .env_remove("SLURM_JOB_ID")
+            .env_remove("SLURM_ARRAY_JOB_ID")
+            .envs(env.iter().copied())
+            .output()
+            .expect("run the job with bash")
+    }
+
+    /// The lines a fake logged (empty when it was not called).
+    fn log(&self, name: &str) -> Vec<String> {
+        std::fs::read_to_string(self.log.join(format!("{name}.log")))
+            .map(|s| s.lines().map(str::to_string).collect())
+            .unwrap_or_default()
+    }
+
+    fn checkpoint(&self, name: &str) {
+        let dir = self.out.join("checkpoints");
+        std::fs::create_dir_all(&dir).expect("checkpoint dir");
+        std::fs::write(dir.join(name), b"").expect("fake checkpoint");
+    }
+}
+
+fn describe(out: &Output) -> String {
+    format!(
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        out.status.code(),
+        text(&out.stdout),
+        text(&out.stderr)
+    )
+}
+
+const JOB: [(&str, &str); 1] = [("SLURM_JOB_ID", "4242")];
+
+#[test]
+fn chain_submits_its_successor_and_cancels_it_when_finished() {
+    let fake = FakeCluster::new("chain-done");
+    let job = fake.render("chain", &[]);
+    let out = fake.run(&job, &[], &JOB, 0, true);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let sbatch = fake.log("sbatch");
+    assert_eq!(sbatch.len(), 1, "one successor: {sbatch:?}");
+    assert!(
+        sbatch[0].contains("--dependency=afterany:4242"),
+        "{sbatch:?}"
+    );
+    // The successor is this script, as link 2.
+    assert!(
+        sbatch[0].ends_with(&format!("{} 2", job.display())),
+        "{sbatch:?}"
+    );
+    assert_eq!(fake.log("scancel"), ["5001"], "successor cancelled");
+    // From scratch: no checkpoint, no --restart; one rank per core through srun.
+    let program = fake.log("program");
+    assert_eq!(program.len(), 1, "{program:?}");
+    assert!(!program[0].contains("--restart"), "{program:?}");
+    assert!(
+        program[0].contains(&format!("--out {}", fake.out.display())),
+        "{program:?}"
+    );
+    assert!(
+        fake.log("launcher")[0].starts_with("srun --cpu-bind=cores "),
+        "{:?}",
+        fake.log("launcher")
+    );
+
+    // A successor that starts after the run finished does nothing and succeeds.
+    let out = fake.run(&job, &["2"], &JOB, 3, false);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    assert!(text(&out.stdout).contains("summary.json exists"));
+    assert!(fake.log("sbatch").is_empty() && fake.log("program").is_empty());
+}
+
+#[test]
+fn chain_continues_after_an_interruption_with_a_checkpoint() {
+    let fake = FakeCluster::new("chain-interrupted");
+    let job = fake.render("chain", &[]);
+    let out = fake.run(&job, &[], &JOB, 5, false);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    assert_eq!(fake.log("sbatch").len(), 1);
+    assert!(fake.log("scancel").is_empty(), "successor kept");
+
+    // Link 2 finds a checkpoint and continues from the newest one.
+    fake.checkpoint("checkpoint-120.h5");
+    let out = fake.run(&job, &["2"], &JOB, 5, false);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let program = fake.log("program");
+    assert!(program[0].contains("--restart latest"), "{program:?}");
+    assert!(
+        fake.log("sbatch")[0].ends_with(" 3"),
+        "{:?}",
+        fake.log("sbatch")
+    );
+
+    // The last link (3 of --max-jobs 3) submits nothing; interrupted, it says so and
+    // exits 5.
+    let out = fake.run(&job, &["3"], &JOB, 5, false);
+    assert_eq!(out.status.code(), Some(5), "{}", describe(&out));
+    assert!(fake.log("sbatch").is_empty());
+    assert!(
+        text(&out.stderr).contains("--max-jobs"),
+        "{}",
+        describe(&out)
+    );
+}
+
+#[test]
+fn chain_restarts_only_from_a_complete_checkpoint() {
+    let fake = FakeCluster::new("chain-restart");
+    let job = fake.render("chain", &[]);
+    // A checkpoint still being written (temporary name) is not one.
+    fake.checkpoint("checkpoint-130.h5.tmp");
+    let out = fake.run(&job, &[], &JOB, 0, true);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    assert!(!fake.log("program")[0].contains("--restart"));
+    std::fs::remove_file(fake.out.join("summary.json")).expect("summary");
+    fake.checkpoint("checkpoint-130.h5");
+    let out = fake.run(&job, &[], &JOB, 0, true);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    assert!(fake.log("program")[0].contains("--restart latest"));
+}
+
+#[test]
+fn chain_stops_on_a_failure() {
+    let fake = FakeCluster::new("chain-failure");
+    let job = fake.render("chain", &[]);
+    for (code, why) in [
+        (3, "numerical stop"),
+        (2, "bad input"),
+        (4, "I/O or parallel"),
+    ] {
+        let out = fake.run(&job, &[], &JOB, code, false);
+        assert_eq!(out.status.code(), Some(code), "{}", describe(&out));
+        assert_eq!(
+            fake.log("scancel"),
+            ["5001"],
+            "exit {code}: successor cancelled"
+        );
+        assert!(
+            text(&out.stderr).contains(&format!("the chain stops: {why}")),
+            "{}",
+            describe(&out)
+        );
+    }
+    // Exit 0 without summary.json is not a finished run: stop rather than repeat it.
+    let out = fake.run(&job, &[], &JOB, 0, false);
+    assert!(!out.status.success(), "{}", describe(&out));
+    assert_eq!(fake.log("scancel"), ["5001"]);
+    // Outside Slurm the job refuses to start.
+    let out = fake.run(&job, &[], &[], 0, true);
+    assert!(!out.status.success());
+    assert!(text(&out.stderr).contains("submit this script with sbatch"));
+    assert!(fake.log("program").is_empty());
+}
+
+#[test]
+fn chain_with_mpirun_runs_one_rank_per_core() {
+    let fake = FakeCluster::new("chain-mpirun");
+    let job = fake.render("chain", &["--launcher", "mpirun"]);
+    let out = fake.run(&job, &[], &JOB, 0, true);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let launcher = fake.log("launcher");
+    assert!(
+        launcher[0].starts_with("mpirun -n 224 --map-by core --bind-to core "),
+        "{launcher:?}"
+    );
+    assert!(!text(&out.stderr).contains("SIGUSR1"), "{}", describe(&out));
+}
+
+#[test]
+fn array_elements_restart_and_stop_after_completion() {
+    let fake = FakeCluster::new("array");
+    let job = fake.render("array", &[]);
+    let element = |i: &'static str| {
+        [
+            ("SLURM_ARRAY_JOB_ID", "777"),
+            ("SLURM_ARRAY_TASK_ID", i),
+            ("SLURM_ARRAY_TASK_MAX", "3"),
+        ]
+    };
+    // Element 1 is interrupted: the next element continues, nothing is cancelled.
+    let out = fake.run(&job, &[], &element("1"), 5, false);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    assert!(fake.log("scancel").is_empty());
+    assert!(!fake.log("program")[0].contains("--restart"));
+    // Element 2 continues from the checkpoint and finishes: the pending ones are cancelled.
+    fake.checkpoint("checkpoint-50.h5");
+    let out = fake.run(&job, &[], &element("2"), 0, true);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    assert!(fake.log("program")[0].contains("--restart latest"));
+    assert_eq!(fake.log("scancel"), ["--state=PENDING 777"]);
+    // Element 3 starts after completion and exits at once.
+    let out = fake.run(&job, &[], &element("3"), 3, false);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    assert!(fake.log("program").is_empty());
+    // A numerical stop cancels the rest and fails.
+    std::fs::remove_file(fake.out.join("summary.json")).expect("summary");
+    let out = fake.run(&job, &[], &element("2"), 3, false);
+    assert_eq!(out.status.code(), Some(3), "{}", describe(&out));
+    assert_eq!(fake.log("scancel"), ["--state=PENDING 777"]);
+}
+
+#[test]
+fn single_job_restarts_from_a_checkpoint_and_reports_the_interruption() {
+    let fake = FakeCluster::new("single");
+    let job = fake.render("marenostrum", &[]);
+    fake.checkpoint("checkpoint-10.h5");
+    let out = fake.run(&job, &[], &JOB, 5, false);
+    assert_eq!(out.status.code(), Some(5), "{}", describe(&out));
+    assert!(fake.log("program")[0].contains("--restart latest"));
+    assert!(fake.log("sbatch").is_empty() && fake.log("scancel").is_empty());
+    assert!(text(&out.stdout).contains("interrupted by the time limit"));
+}
