@@ -12,7 +12,7 @@ use std::process::{Command, Output};
 
 const BIN: &str = env!("CARGO_BIN_EXE_lhmm-mpi");
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-const CASE: &str = "cases/bench/coupled-network.toml";
+const CASE: &str = "cases/validation/tensile-network.toml";
 
 /// A fresh, empty temporary directory for one test.
 fn temp_dir(name: &str) -> PathBuf {

@@ -5,7 +5,7 @@
 //! - root attributes: `format`, `version`, `case_hash`, `case_physics` (the resolved case
 //!   without the keys that do not change the physics, see [`NON_PHYSICS`]), `case`, `scene`,
 //!   `dim`, `time`, `step`, `ranks`, `macro_ranks`, `scene_state` (the scene loop's progress
-//!   as JSON, exact for f64), `complete` (written last);
+//!   as JSON, exact for f64) with `scene_state_hash`, `complete` (written last);
 //! - `macro/records`, `macro/dynamics`, `macro/globals` (f64): the owned particles of every
 //!   macro rank, their forces and rates of the last evaluation, the walls and time;
 //! - `micro/bytes` (u8) and `micro/index` (u64 rows `id, offset, length, hash`): the
@@ -319,6 +319,7 @@ fn write_file(
     f.attr("ranks", header.ranks as u64)?;
     f.attr("macro_ranks", header.macro_ranks as u64)?;
     f.attr_str("scene_state", &header.scene_state)?;
+    f.attr("scene_state_hash", fnv1a(header.scene_state.as_bytes()))?;
     f.group("macro")?;
     f.group("micro")?;
     f.segments("macro/records", &part.records)?;
@@ -406,6 +407,14 @@ impl Checkpoint {
                 path.display()
             );
         }
+        let scene_state = reader.attr_str("scene_state")?;
+        if reader.attr::<u64>("scene_state_hash")? != fnv1a(scene_state.as_bytes()) {
+            return Err(Error::Io(format!(
+                "checkpoint `{}` is corrupt: its scene_state does not match its hash; use an \
+                 older checkpoint",
+                path.display()
+            )));
+        }
         let header = Header {
             scene: reader.attr_str("scene")?,
             dim: reader.attr::<u64>("dim")? as usize,
@@ -413,7 +422,7 @@ impl Checkpoint {
             step: reader.attr("step")?,
             ranks: reader.attr::<u64>("ranks")? as usize,
             macro_ranks: reader.attr::<u64>("macro_ranks")? as usize,
-            scene_state: reader.attr_str("scene_state")?,
+            scene_state,
         };
         Ok(Checkpoint { reader, header })
     }

@@ -1,0 +1,406 @@
+//! Checkpoints and restarts of the coupled tensile film with network micro models
+//! (`cases/validation/tensile-network.toml`: 72 macro particles, each with a 100-particle
+//! gel/sol network box): a restart continues bit for bit as the run that was never
+//! interrupted, on 1, 2 and 3 ranks; a kill -9 at any moment leaves a checkpoint that
+//! restarts correctly; SIGTERM and SIGUSR1 leave a final checkpoint; bad checkpoints are
+//! refused with the right message, never a panic or a hang.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+const CASE: &str = "cases/validation/tensile-network.toml";
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lhmm-restart-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The command of `lhmm-mpi CASE --out out extra` on `ranks` ranks (1: without mpirun, a
+/// singleton), output directory kept.
+fn command(ranks: usize, out: &Path, extra: &[&str]) -> Command {
+    let mut c = if ranks == 1 {
+        Command::new(env!("CARGO_BIN_EXE_lhmm-mpi"))
+    } else {
+        let mut c = Command::new("mpirun");
+        c.args(["-n", &ranks.to_string(), "--oversubscribe"])
+            .arg(env!("CARGO_BIN_EXE_lhmm-mpi"));
+        c
+    };
+    c.current_dir(root())
+        .arg(CASE)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+    c
+}
+
+fn run(ranks: usize, out: &Path, extra: &[&str]) -> Output {
+    command(ranks, out, extra)
+        .output()
+        .expect("cannot start lhmm-mpi (mpirun: run scripts/setup)")
+}
+
+fn run_ok(ranks: usize, out: &Path, extra: &[&str]) -> String {
+    let o = run(ranks, out, extra);
+    let log = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "run on {ranks} rank(s) failed:\n{log}");
+    log
+}
+
+/// The uninterrupted run on 2 ranks (one per test binary).
+fn reference() -> &'static Path {
+    static REF: OnceLock<PathBuf> = OnceLock::new();
+    REF.get_or_init(|| {
+        let d = scratch("reference");
+        run_ok(2, &d, &[]);
+        d
+    })
+}
+
+/// The outputs that must be bit-identical: the tables and every field file both have.
+fn assert_same_outputs(a: &Path, b: &Path, what: &str) {
+    for table in ["tensile.csv", "tensile-diagnostics.csv"] {
+        let (x, y) = (
+            std::fs::read(a.join(table)).unwrap(),
+            std::fs::read(b.join(table)).unwrap_or_default(),
+        );
+        assert!(x == y, "{what}: {table} differs from the uninterrupted run");
+    }
+    let mut fields = 0;
+    for e in std::fs::read_dir(b).unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with("fields-") {
+            let x = std::fs::read(a.join(&name)).unwrap();
+            assert!(
+                x == std::fs::read(e.path()).unwrap(),
+                "{what}: {name} differs"
+            );
+            fields += 1;
+        }
+    }
+    assert!(fields > 0, "{what}: no field snapshot after the restart");
+}
+
+fn checkpoints(out: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(out.join("checkpoints"))
+        .map(|d| d.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    v.retain(|p| p.extension().is_some_and(|x| x == "h5"));
+    v.sort();
+    v
+}
+
+/// Fresh directory holding only `ckpt`'s checkpoints directory (what a later job sees).
+fn with_checkpoints(name: &str, from: &Path) -> PathBuf {
+    let d = scratch(name);
+    std::fs::create_dir_all(d.join("checkpoints")).unwrap();
+    for c in checkpoints(from) {
+        std::fs::copy(&c, d.join("checkpoints").join(c.file_name().unwrap())).unwrap();
+    }
+    d
+}
+
+#[test]
+fn restart_continues_bit_for_bit_on_other_rank_counts() {
+    let full = reference();
+    // Half the run on 2 ranks; its end checkpoint is continued to the full strain.
+    let half = scratch("half");
+    run_ok(2, &half, &["--set", "tensile.final_strain=0.1"]);
+    assert_eq!(checkpoints(&half).len(), 1, "one checkpoint at the end");
+    for ranks in [1, 2, 3] {
+        let d = with_checkpoints(&format!("cont{ranks}"), &half);
+        let log = run_ok(ranks, &d, &["--restart", "latest"]);
+        assert!(log.contains("restarted from"), "{log}");
+        assert_same_outputs(
+            full,
+            &d,
+            &format!("restart at strain 0.1 on {ranks} rank(s)"),
+        );
+    }
+    // Checkpoints every 0.0733 (mid coupling interval too), 2 macro ranks: writing them
+    // changes nothing; continuing one on 3 macro ranks neither.
+    let mid = scratch("mid");
+    run_ok(
+        2,
+        &mid,
+        &[
+            "--set",
+            "checkpoint.every=0.0733",
+            "--set",
+            "checkpoint.keep=20",
+            "--set",
+            "run.macro_ranks=2",
+        ],
+    );
+    assert_same_outputs(full, &mid, "run with checkpoints");
+    let all = checkpoints(&mid);
+    assert!(all.len() >= 10, "{} checkpoints", all.len());
+    // The first is at t = 0.075, between the coupling updates at 0.07 and 0.08.
+    for (k, ranks) in [(0, 3), (4, 1)] {
+        let d = scratch(&format!("mid{k}"));
+        let ck = all[k].to_str().unwrap().to_string();
+        let macro_ranks = format!("run.macro_ranks={ranks}");
+        run_ok(ranks, &d, &["--restart", &ck, "--set", &macro_ranks]);
+        assert_same_outputs(full, &d, &format!("restart from {ck} on {ranks} rank(s)"));
+    }
+}
+
+/// Wait for `child` at most `limit`, killing it after (a hang is a failure).
+fn wait(mut child: Child, limit: Duration) -> (Option<i32>, String) {
+    let start = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut log = String::new();
+            use std::io::Read;
+            if let Some(mut e) = child.stderr.take() {
+                let _ = e.read_to_string(&mut log);
+            }
+            return (status.code(), log);
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("lhmm-mpi did not finish within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn sigterm_and_sigusr1_leave_a_checkpoint_that_restarts() {
+    let full = reference();
+    for (ranks, signal) in [(1, "-TERM"), (2, "-USR1")] {
+        let d = scratch(&format!("signal{ranks}"));
+        let every = [
+            "--set",
+            "checkpoint.every=0.05",
+            "--set",
+            "checkpoint.keep=20",
+        ];
+        let mut child = command(ranks, &d, &every)
+            .stderr(Stdio::piped())
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap();
+        // Into the stepping loop (its first checkpoint written), then the signal to the
+        // launched process (mpirun forwards SIGUSR1 to every rank; srun signals every task).
+        let start = Instant::now();
+        while checkpoints(&d).is_empty() && start.elapsed() < Duration::from_secs(60) {
+            if child.try_wait().unwrap().is_some() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let sent = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let (code, log) = wait(child, Duration::from_secs(60));
+        assert_eq!(code, Some(5), "exit code after {signal}:\n{log}");
+        assert!(log.contains("stopped by SIGTERM/SIGUSR1"), "{log}");
+        assert!(
+            !d.join("summary.json").exists(),
+            "an interrupted run has no summary"
+        );
+        let written = checkpoints(&d).len();
+        assert!(
+            written >= 2,
+            "the scheduled one and the last: {written}\n{log}"
+        );
+        run_ok(ranks, &d, &["--restart", "latest"]);
+        assert_same_outputs(full, &d, &format!("restart after {signal}"));
+    }
+}
+
+#[test]
+fn kill_9_at_any_moment_leaves_a_checkpoint_that_restarts() {
+    let full = reference();
+    // A checkpoint after every step, so most of the run is spent writing them.
+    let every = [
+        "--set",
+        "checkpoint.every=1e-9",
+        "--set",
+        "checkpoint.keep=2",
+    ];
+    let (mut restarted, mut mid_write, mut none_yet) = (0, 0, 0);
+    let mut lcg: u64 = 0x2545_f491_4f6c_dd1d;
+    for k in 0..20 {
+        let ranks = 1 + k % 2;
+        let d = scratch(&format!("kill{k}"));
+        let mut child = command(ranks, &d, &every)
+            .stderr(Stdio::null())
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        while !d.join("tensile.csv").exists() && start.elapsed() < Duration::from_secs(60) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        lcg = lcg
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let delay = Duration::from_micros((lcg >> 33) % 400_000);
+        std::thread::sleep(delay);
+        // kill -9 every process of the run (the ranks are mpirun's children).
+        let children = Command::new("pgrep")
+            .args(["-P", &child.id().to_string()])
+            .output()
+            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+            .unwrap_or_default();
+        for pid in children.split_whitespace() {
+            let _ = Command::new("kill").args(["-9", pid]).status();
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+        let tmp = std::fs::read_dir(d.join("checkpoints"))
+            .map(|r| {
+                r.flatten()
+                    .any(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+            })
+            .unwrap_or(false);
+        if d.join("summary.json").exists() {
+            continue; // finished before the kill
+        }
+        if checkpoints(&d).is_empty() {
+            none_yet += 1;
+            continue;
+        }
+        mid_write += usize::from(tmp);
+        let log = run_ok(1, &d, &["--restart", "latest"]);
+        assert!(log.contains("restarted from"), "{log}");
+        assert_same_outputs(full, &d, &format!("restart after kill -9 number {k}"));
+        restarted += 1;
+    }
+    eprintln!(
+        "kill -9: {restarted} of 20 restarted bit for bit, {mid_write} of them killed while \
+         writing a checkpoint, {none_yet} killed before the first"
+    );
+    assert!(
+        restarted >= 12,
+        "only {restarted} of 20 kills left a checkpoint"
+    );
+    assert!(mid_write >= 1, "no kill hit a checkpoint being written");
+}
+
+/// Run a restart from `ckpt` into a fresh directory; returns exit code and log.
+fn restart_from(name: &str, ckpt: &Path, extra: &[&str]) -> (Option<i32>, String) {
+    let d = scratch(name);
+    let mut args = vec!["--restart", ckpt.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let child = command(1, &d, &args)
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let (code, log) = wait(child, Duration::from_secs(120));
+    assert!(!log.contains("panicked"), "{name}: panic\n{log}");
+    (code, log)
+}
+
+#[test]
+fn bad_checkpoints_are_refused_with_the_reason() {
+    let half = scratch("source");
+    run_ok(1, &half, &["--set", "tensile.final_strain=0.05"]);
+    let good = checkpoints(&half).pop().unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    let dir = scratch("bad");
+
+    // Truncated (a copy interrupted half way).
+    let truncated = dir.join("truncated.h5");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    let (code, log) = restart_from("truncated", &truncated, &[]);
+    assert_eq!(code, Some(4), "{log}");
+    assert!(log.contains("cannot be opened as HDF5"), "{log}");
+
+    // Not a checkpoint at all.
+    let text = dir.join("text.h5");
+    std::fs::write(&text, "not a checkpoint\n").unwrap();
+    let (code, log) = restart_from("text", &text, &[]);
+    assert_eq!(code, Some(4), "{log}");
+
+    // A flipped value in a micro simulation's state.
+    let corrupt = dir.join("corrupt.h5");
+    std::fs::copy(&good, &corrupt).unwrap();
+    {
+        let f = hdf5::File::open_rw(&corrupt).unwrap();
+        let ds = f.dataset("micro/bytes").unwrap();
+        let mut v: Vec<u8> = ds.read_raw().unwrap();
+        let k = v.len() / 2;
+        v[k] ^= 0x10;
+        ds.write_raw(&v).unwrap();
+    }
+    let (code, log) = restart_from("corrupt", &corrupt, &[]);
+    assert_eq!(code, Some(4), "{log}");
+    assert!(
+        log.contains("is corrupt") && log.contains("micro/bytes"),
+        "{log}"
+    );
+
+    // Another format version.
+    let version = dir.join("version.h5");
+    std::fs::copy(&good, &version).unwrap();
+    {
+        let f = hdf5::File::open_rw(&version).unwrap();
+        f.attr("version").unwrap().write_scalar(&99u64).unwrap();
+    }
+    let (code, log) = restart_from("version", &version, &[]);
+    assert_eq!(code, Some(4), "{log}");
+    assert!(log.contains("format version 99"), "{log}");
+
+    // Another case: refused with the keys that differ, accepted with --force; a changed
+    // output key is no change of the physics.
+    let (code, log) = restart_from("case", &good, &["--set", "macro.eta=0.2"]);
+    assert_eq!(code, Some(2), "{log}");
+    assert!(
+        log.contains("macro.eta: 0.1 -> 0.2") && log.contains("--force"),
+        "{log}"
+    );
+    let (code, log) = restart_from("forced", &good, &["--set", "macro.eta=0.2", "--force"]);
+    assert_eq!(code, Some(0), "{log}");
+    let (code, log) = restart_from("output", &good, &["--set", "output.progress_seconds=5"]);
+    assert_eq!(code, Some(0), "{log}");
+
+    // Flipped bytes anywhere: refused (2 or 4) or, where the byte is unused, a correct
+    // continuation; never a panic, a hang or a silently different run.
+    let mut lcg: u64 = 0x9e37_79b9_7f4a_7c15;
+    let full = scratch("flip-reference");
+    run_ok(1, &full, &["--set", "tensile.final_strain=0.1"]);
+    for k in 0..12 {
+        lcg = lcg
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let at = (lcg >> 11) as usize % bytes.len();
+        let mut b = bytes.clone();
+        b[at] ^= 0xff;
+        let f = dir.join(format!("flip{k}.h5"));
+        std::fs::write(&f, &b).unwrap();
+        let name = format!("flip{k}");
+        let (code, log) = restart_from(&name, &f, &["--set", "tensile.final_strain=0.1"]);
+        match code {
+            Some(2) | Some(4) => {}
+            Some(0) => {
+                let d = std::env::temp_dir()
+                    .join(format!("lhmm-restart-{}-{name}", std::process::id()));
+                let same = std::fs::read(d.join("tensile.csv")).unwrap()
+                    == std::fs::read(full.join("tensile.csv")).unwrap();
+                assert!(
+                    same,
+                    "byte {at} flipped: the run went on with different results"
+                );
+            }
+            other => panic!("byte {at} flipped: exit {other:?}\n{log}"),
+        }
+    }
+}
