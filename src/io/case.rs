@@ -78,9 +78,8 @@ pub struct CheckpointSpec {
     /// first step end past each multiple, so it never changes the steps.
     #[serde(default)]
     pub every: Option<f64>,
-    /// Wall-clock seconds between checkpoints (absent: none by wall time; rank 0's clock
-    /// decides for all).
-    #[serde(default)]
+    /// Wall-clock seconds between checkpoints (rank 0's clock decides for all).
+    #[serde(default = "default_every_wall")]
     pub every_wall: Option<f64>,
     /// Complete checkpoints kept (the newest); a crash never removes the last good one.
     #[serde(default = "default_keep")]
@@ -95,11 +94,15 @@ impl Default for CheckpointSpec {
     fn default() -> Self {
         CheckpointSpec {
             every: None,
-            every_wall: None,
+            every_wall: default_every_wall(),
             keep: default_keep(),
             at_end: true,
         }
     }
+}
+
+fn default_every_wall() -> Option<f64> {
+    Some(1800.0)
 }
 
 fn default_keep() -> usize {

@@ -936,10 +936,9 @@ pub const KEYS: &[KeyDoc] = &[
     key(
         "checkpoint.every_wall",
         Float,
-        None,
+        Some("1800.0"),
         "> 0",
-        "Wall-clock seconds between checkpoints (absent: none by wall time; rank 0's clock \
-         decides for all).",
+        "Wall-clock seconds between checkpoints (rank 0's clock decides for all).",
     ),
     key(
         "checkpoint.keep",

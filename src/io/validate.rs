@@ -399,14 +399,9 @@ impl Case {
             positive("checkpoint.every_wall", w)?;
         }
         in_range("checkpoint.keep", c.keep, 1, 1000)?;
-        let given = c.every.is_some() || c.every_wall.is_some();
-        if given && self.scene != SceneKind::Tensile {
+        if c.every.is_some() && self.scene != SceneKind::Tensile {
             return Err(Error::case(
-                if c.every.is_some() {
-                    "checkpoint.every"
-                } else {
-                    "checkpoint.every_wall"
-                },
+                "checkpoint.every",
                 format!(
                     "checkpoints are written by scene `tensile` only, not `{:?}`; remove \
                      [checkpoint]",

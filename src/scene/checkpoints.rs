@@ -50,8 +50,11 @@ pub struct Checkpointer {
     dim: usize,
     ranks: usize,
     macro_ranks: usize,
-    /// Checkpoints written by this run, with the wall time each took [s].
-    pub written: Vec<(PathBuf, f64)>,
+    /// Checkpoints written by this run: path, wall time it took [s], size [bytes].
+    pub written: Vec<(PathBuf, f64, u64)>,
+    /// Wall time of opening the restart checkpoint and restoring every state from it on
+    /// this rank [s] (set by the scene).
+    pub restart_seconds: Option<f64>,
 }
 
 impl Checkpointer {
@@ -82,6 +85,7 @@ impl Checkpointer {
             ranks,
             macro_ranks,
             written: Vec::new(),
+            restart_seconds: None,
         })
     }
 
@@ -168,8 +172,24 @@ impl Checkpointer {
                 header.step
             );
         }
-        self.written.push((path.clone(), seconds));
+        let bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
+        self.written.push((path.clone(), seconds, bytes));
         Ok(path)
+    }
+
+    /// The checkpoint figures of `summary.json`: count, size and write time of each, the
+    /// write bandwidth, and the restart's read time.
+    pub fn summary(&self) -> serde_json::Value {
+        let seconds: f64 = self.written.iter().map(|w| w.1).sum();
+        let bytes: u64 = self.written.iter().map(|w| w.2).sum();
+        serde_json::json!({
+            "written": self.written.len(),
+            "bytes_last": self.written.last().map(|w| w.2),
+            "write_seconds": self.written.iter().map(|w| w.1).collect::<Vec<_>>(),
+            "write_seconds_total": seconds,
+            "write_mb_per_second": (seconds > 0.0).then(|| bytes as f64 / 1e6 / seconds),
+            "restart_read_seconds": self.restart_seconds,
+        })
     }
 
     /// A header for this run at `time` and `step` with the scene's progress `state`.

@@ -159,6 +159,7 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
     };
     let layout = (world.size(), coupled::macro_ranks(case, world, n_fluid));
     let mut ck = Checkpointer::new(case, out, &opts.resolved_case_toml, io, "tensile", layout)?;
+    let opened = std::time::Instant::now();
     let restart = match &opts.restart {
         Some(arg) => Some(ck.open(arg, opts.force)?),
         None => {
@@ -185,6 +186,7 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
             &mut NewtonianPolymer,
             &mut ck,
             resume,
+            opened,
         )?;
         return Ok(writes.then_some(v));
     }
@@ -216,6 +218,7 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
         &mut source,
         &mut ck,
         restart.as_ref().zip(state),
+        opened,
     );
     let costs = source.costs();
     // A stop on a signal is a clean end for the workers.
@@ -403,6 +406,7 @@ fn one(
     source: &mut dyn PolymerSource<2>,
     checkpoints: &mut Checkpointer,
     resume: Option<(&Checkpoint, SceneState)>,
+    opened: std::time::Instant,
 ) -> Result<serde_json::Value> {
     let p = params(case)?;
     let eta_p = if case.is_coupled() {
@@ -425,6 +429,7 @@ fn one(
             film.system
                 .restore(&c.records()?, &c.dynamics()?, &c.globals()?)?;
             source.resume(&st.source)?;
+            checkpoints.restart_seconds = Some(opened.elapsed().as_secs_f64());
             if writes {
                 log::info!(
                     "restarted from {} at t = {:.6}, strain {:.4}, step {} (written on {} \
@@ -533,6 +538,7 @@ fn one(
         "density_range": res.density_range,
         "max_gradient_fallbacks": res.max_gradient_fallbacks,
         "snapshots": w.snapshots,
+        "checkpoints": w.checkpoints.summary(),
         "cost_particle_steps": res.steps as f64 * particles,
         "stepping_seconds": res.stepping_seconds,
         "macro_steps_per_second": res.steps as f64 / res.stepping_seconds,
