@@ -7,7 +7,8 @@
 //! Every step, after the drift, particles that left their slab migrate to the neighbour
 //! (a step never carries one further: the CFL limit keeps moves far below a slab, which must be
 //! at least a kernel radius thick) and every rank receives as ghosts its neighbours' particles
-//! within h of the shared boundary: mass, position, velocity, density, polymer stress and kind.
+//! within h of the shared boundary: mass, position, velocity, density, polymer stress, the
+//! micro broken-bond fraction and kind.
 //! Pressures (and anything else derived per particle) are recomputed on the ghosts.
 
 use crate::micro::cell::{Matrix, Vector};
@@ -78,11 +79,13 @@ pub struct Record<const D: usize> {
     pub density: f64,
     /// Polymer stress [pressure].
     pub polymer_stress: Matrix<D>,
+    /// Broken-bond fraction of the particle's micro simulation (0 without one).
+    pub broken_fraction: f64,
 }
 
 impl<const D: usize> Record<D> {
     /// Number of f64 in a packed record.
-    pub const LEN: usize = 4 + 2 * D + D * D;
+    pub const LEN: usize = 5 + 2 * D + D * D;
 
     /// Append the packed record to `buf` (ids below 2^53 are exact in an f64).
     pub fn pack(&self, buf: &mut Vec<f64>) {
@@ -93,6 +96,7 @@ impl<const D: usize> Record<D> {
         buf.extend(self.pos.iter());
         buf.extend(self.vel.iter());
         buf.extend(self.polymer_stress.iter());
+        buf.push(self.broken_fraction);
     }
 
     /// Unpack every record of `buf`.
@@ -111,7 +115,10 @@ impl<const D: usize> Record<D> {
                     density: c[3],
                     pos: Vector::<D>::from_column_slice(&c[4..4 + D]),
                     vel: Vector::<D>::from_column_slice(&c[4 + D..4 + 2 * D]),
-                    polymer_stress: Matrix::<D>::from_column_slice(&c[4 + 2 * D..]),
+                    polymer_stress: Matrix::<D>::from_column_slice(
+                        &c[4 + 2 * D..4 + 2 * D + D * D],
+                    ),
+                    broken_fraction: c[4 + 2 * D + D * D],
                 }
             })
             .collect()
@@ -132,6 +139,7 @@ mod tests {
             vel: Vector::<3>::new(0.1, 0.2, -0.3),
             density: 1.7,
             polymer_stress: Matrix::<3>::from_fn(|a, b| (a * 3 + b) as f64 - 4.0),
+            broken_fraction: 0.25,
         };
         let mut buf = Vec::new();
         r.pack(&mut buf);

@@ -205,6 +205,9 @@ pub struct ContinuumSystem<const D: usize> {
     pub pressure: Vec<f64>,
     /// Polymeric stress pi per particle [pressure] (zero for walls).
     pub polymer_stress: Vec<Matrix<D>>,
+    /// Broken-bond fraction of each particle's micro simulation (zero for walls and without
+    /// micro simulations).
+    pub broken_fraction: Vec<f64>,
     /// `None` for fluid particles, `Some(w)` for particles of wall `w`.
     pub wall: Vec<Option<usize>>,
     /// Global particle ids (fluid first, in the order of [`Particles`]).
@@ -297,6 +300,7 @@ impl<const D: usize> ContinuumSystem<D> {
             density: Vec::new(),
             pressure: Vec::new(),
             polymer_stress: Vec::new(),
+            broken_fraction: Vec::new(),
             wall: Vec::new(),
             gid: Vec::new(),
             force: Vec::new(),
@@ -357,6 +361,7 @@ impl<const D: usize> ContinuumSystem<D> {
                     vel: v,
                     density: s.d0,
                     polymer_stress: Matrix::<D>::zeros(),
+                    broken_fraction: 0.0,
                 });
             }
         }
@@ -382,6 +387,7 @@ impl<const D: usize> ContinuumSystem<D> {
         self.density.push(r.density);
         self.pressure.push(0.0);
         self.polymer_stress.push(r.polymer_stress);
+        self.broken_fraction.push(r.broken_fraction);
         self.wall.push(r.wall);
         self.gid.push(r.gid);
         self.force.push(Vector::<D>::zeros());
@@ -397,6 +403,7 @@ impl<const D: usize> ContinuumSystem<D> {
             vel: self.vel[i],
             density: self.density[i],
             polymer_stress: self.polymer_stress[i],
+            broken_fraction: self.broken_fraction[i],
         }
     }
 
@@ -408,6 +415,7 @@ impl<const D: usize> ContinuumSystem<D> {
         self.density[to] = self.density[from];
         self.pressure[to] = self.pressure[from];
         self.polymer_stress[to] = self.polymer_stress[from];
+        self.broken_fraction[to] = self.broken_fraction[from];
         self.wall[to] = self.wall[from];
         self.gid[to] = self.gid[from];
         self.force[to] = self.force[from];
@@ -421,6 +429,7 @@ impl<const D: usize> ContinuumSystem<D> {
         self.density.truncate(n);
         self.pressure.truncate(n);
         self.polymer_stress.truncate(n);
+        self.broken_fraction.truncate(n);
         self.wall.truncate(n);
         self.gid.truncate(n);
         self.force.truncate(n);
@@ -616,6 +625,18 @@ impl<const D: usize> ContinuumSystem<D> {
         for (id, pi) in stresses {
             if let Some(&i) = index.get(&id) {
                 self.polymer_stress[i] = pi;
+            }
+        }
+    }
+
+    /// Set the micro broken-bond fraction of owned particles by global id (ids not owned
+    /// here are ignored).
+    pub fn set_broken_fraction(&mut self, fractions: impl IntoIterator<Item = (u64, f64)>) {
+        let index: std::collections::HashMap<u64, usize> =
+            (0..self.n_owned).map(|i| (self.gid[i], i)).collect();
+        for (id, f) in fractions {
+            if let Some(&i) = index.get(&id) {
+                self.broken_fraction[i] = f;
             }
         }
     }

@@ -300,6 +300,7 @@ fn exchange_interval<const D: usize>(
     let grads: Vec<_> = sys.owned_fluid().map(|i| (sys.gid[i], g[i])).collect();
     let answers = coupler.exchange(&grads)?;
     sys.set_polymer_stress(answers.iter().map(|a| (a.id, a.stress)));
+    sys.set_broken_fraction(answers.iter().map(|a| (a.id, a.broken_fraction)));
     Ok(answers)
 }
 
