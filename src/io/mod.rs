@@ -8,6 +8,7 @@
 
 pub mod case;
 pub mod cli;
+pub mod fields;
 pub mod output;
 pub mod overrides;
 pub mod reference;

@@ -4,7 +4,7 @@
 //! standard error. Implementations live one per file beside this one and are registered in
 //! [`crate::micro::registry::build`].
 
-use crate::micro::cell::Matrix;
+use crate::micro::cell::{Matrix, Vector};
 use crate::Result;
 
 /// Averaged polymeric stress over one span.
@@ -77,6 +77,23 @@ impl ModelState {
     }
 }
 
+/// A micro box as particles and bonds, for output (see [`MicroModel::snapshot`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoxSnapshot<const D: usize> {
+    /// Micro time of the state [time].
+    pub time: f64,
+    /// The cell: lattice vectors as columns [length].
+    pub cell: Matrix<D>,
+    /// Particle positions, wrapped into the cell [length].
+    pub positions: Vec<Vector<D>>,
+    /// Peculiar velocities (relative to the imposed flow) [length/time].
+    pub velocity: Vec<Vector<D>>,
+    /// Kind of each particle as a number (network: 1 gel, 0 sol).
+    pub kind: Vec<f64>,
+    /// Bonds as pairs of particle indices.
+    pub bonds: Vec<[u32; 2]>,
+}
+
 /// A persistent micro simulation (or closed-form surrogate) attached to one macro particle.
 pub trait MicroModel<const D: usize>: Send {
     /// Registered name (`none`, `oldroyd_b`, `dumbbell`, `network`).
@@ -103,6 +120,12 @@ pub trait MicroModel<const D: usize>: Send {
     /// Wall time per phase of the model's particle dynamics (None for models without
     /// particles).
     fn timings(&self) -> Option<crate::sdpd::system::Timings> {
+        None
+    }
+
+    /// The box as particles and bonds, for output (`output.micro_boxes`); `None` for models
+    /// without particles.
+    fn snapshot(&self) -> Option<BoxSnapshot<D>> {
         None
     }
 

@@ -4,7 +4,7 @@
 //! come within a capture distance bond while both have fewer than c_d bonds.
 
 use crate::micro::cell::Matrix;
-use crate::micro::model::{MicroModel, ModelState, StressAverage};
+use crate::micro::model::{BoxSnapshot, MicroModel, ModelState, StressAverage};
 use crate::micro::stress::{batch_mean_stderr, deviatoric, StressMean, StressParts};
 use crate::sdpd::bonds::{Bonds, Morse};
 use crate::sdpd::noise;
@@ -341,6 +341,23 @@ impl<const D: usize> MicroModel<D> for Network<D> {
 
     fn timings(&self) -> Option<crate::sdpd::system::Timings> {
         Some(self.system.timings)
+    }
+
+    fn snapshot(&self) -> Option<BoxSnapshot<D>> {
+        let p = &self.system.particles;
+        let b = self.bonds();
+        Some(BoxSnapshot {
+            time: self.system.time,
+            cell: *self.system.cell.matrix(),
+            positions: p.pos.clone(),
+            velocity: p.vel.clone(),
+            kind: self
+                .gel
+                .iter()
+                .map(|&g| if g { 1.0 } else { 0.0 })
+                .collect(),
+            bonds: b.i.iter().zip(&b.j).map(|(&i, &j)| [i, j]).collect(),
+        })
     }
 
     /// Bonds broken since formation / bonds present after formation.
