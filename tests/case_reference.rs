@@ -51,6 +51,9 @@ fn full_case() -> Case {
             thermo_every: 1,
             stress_every: 1,
             progress_seconds: 1.0,
+            fields: FieldFormat::Both,
+            micro_boxes: vec![0, 3],
+            micro_box_every: Some(0.5),
         },
         run: RunSpec {
             replicas: 2,

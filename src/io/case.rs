@@ -222,7 +222,7 @@ pub struct TensileSpec {
     /// Strain between rows of `tensile.csv`.
     #[serde(default = "default_sample_strain")]
     pub sample_strain: f64,
-    /// Strains at which field snapshots `fields-NNNN.vtk` are written, increasing.
+    /// Strains at which field snapshots (see `output.fields`) are written, increasing.
     #[serde(default)]
     pub snapshot_strains: Vec<f64>,
     /// Clumping guard: smallest allowed pair distance in particle spacings.
@@ -542,6 +542,41 @@ pub struct OutputSpec {
     /// Log progress (with ETA) at most every this many wall-clock seconds.
     #[serde(default = "default_progress")]
     pub progress_seconds: f64,
+    /// Format of the field snapshots of scene `tensile`: `xdmf` (`fields-NNNN.h5` and
+    /// `fields.xdmf` for ParaView), `vtk` (legacy `fields-NNNN.vtk`) or `both`.
+    #[serde(default = "default_fields")]
+    pub fields: FieldFormat,
+    /// Macro particles whose micro simulation box is written (`micro-<id>-NNNN.h5` and
+    /// `micro-<id>.xdmf`; model `network`).
+    #[serde(default)]
+    pub micro_boxes: Vec<u64>,
+    /// Simulated time between micro box snapshots [time] (needed with `micro_boxes`).
+    #[serde(default)]
+    pub micro_box_every: Option<f64>,
+}
+
+/// Formats of the field snapshots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FieldFormat {
+    /// HDF5 files with an XDMF index.
+    Xdmf,
+    /// Legacy VTK files.
+    Vtk,
+    /// Both.
+    Both,
+}
+
+impl FieldFormat {
+    /// Whether HDF5 + XDMF files are written.
+    pub fn xdmf(self) -> bool {
+        matches!(self, FieldFormat::Xdmf | FieldFormat::Both)
+    }
+
+    /// Whether legacy VTK files are written.
+    pub fn vtk(self) -> bool {
+        matches!(self, FieldFormat::Vtk | FieldFormat::Both)
+    }
 }
 
 /// Replicas and their distribution over MPI ranks.
@@ -580,6 +615,9 @@ fn default_every() -> u64 {
 }
 fn default_progress() -> f64 {
     10.0
+}
+fn default_fields() -> FieldFormat {
+    FieldFormat::Xdmf
 }
 fn default_replicas() -> usize {
     1
@@ -689,6 +727,9 @@ impl Default for OutputSpec {
             thermo_every: default_every(),
             stress_every: default_every(),
             progress_seconds: default_progress(),
+            fields: default_fields(),
+            micro_boxes: Vec::new(),
+            micro_box_every: None,
         }
     }
 }

@@ -185,6 +185,8 @@ pub const SECTIONS: &[SectionDoc] = &[
 pub const SCENES: &[&str] = &["equilibrium", "shear", "saos", "form", "channel", "tensile"];
 /// Remedies accepted by `tensile.remedy`.
 pub const REMEDIES: &[&str] = &["none", "artificial_stress", "shifting"];
+/// Field snapshot formats accepted by `output.fields`.
+pub const FIELD_FORMATS: &[&str] = &["xdmf", "vtk", "both"];
 /// Kernel names accepted by `sdpd.kernel`.
 pub const KERNELS: &[&str] = &["lucy", "wendland_c2"];
 /// Micro model names accepted by `micro.model`.
@@ -422,6 +424,30 @@ pub const KEYS: &[KeyDoc] = &[
         Some("10.0"),
         "> 0",
         "Log progress (with ETA) at most every this many wall-clock seconds.",
+    ),
+    key(
+        "output.fields",
+        Choice(FIELD_FORMATS),
+        Some("\"xdmf\""),
+        "`xdmf`, `vtk`, `both`",
+        "Format of the field snapshots of scene `tensile`: `xdmf` (`fields-NNNN.h5` and \
+         `fields.xdmf` for ParaView), `vtk` (legacy `fields-NNNN.vtk`) or `both`.",
+    ),
+    key(
+        "output.micro_boxes",
+        UIntArray,
+        Some("[]"),
+        "ids of macro fluid particles (0 to fluid count - 1), each once; a coupled scene with \
+         model `network`",
+        "Macro particles whose micro simulation box is written (`micro-<id>-NNNN.h5` and \
+         `micro-<id>.xdmf`; model `network`).",
+    ),
+    key(
+        "output.micro_box_every",
+        Float,
+        None,
+        "> 0; required when `micro_boxes` is not empty",
+        "Simulated time between micro box snapshots [time] (needed with `micro_boxes`).",
     ),
     // [run]
     key(
@@ -849,7 +875,7 @@ pub const KEYS: &[KeyDoc] = &[
         FloatArray,
         Some("[]"),
         "each in [0, final_strain], increasing",
-        "Strains at which field snapshots `fields-NNNN.vtk` are written, increasing.",
+        "Strains at which field snapshots (see `output.fields`) are written, increasing.",
     ),
     key(
         "tensile.min_distance",

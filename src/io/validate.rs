@@ -385,6 +385,48 @@ impl Case {
         }
         self.validate_coupling()?;
         self.validate_macro()?;
+        self.validate_micro_boxes()?;
+        Ok(())
+    }
+
+    /// `output.micro_boxes` and `output.micro_box_every`: boxes of a coupled network scene,
+    /// each id once, with a positive interval. (Whether each id is a macro fluid particle
+    /// needs the geometry: `scene::coupled::check_micro_boxes`.)
+    fn validate_micro_boxes(&self) -> Result<()> {
+        let o = &self.output;
+        if let Some(every) = o.micro_box_every {
+            positive("output.micro_box_every", every)?;
+        }
+        if o.micro_boxes.is_empty() {
+            return Ok(());
+        }
+        let network = self
+            .micro
+            .as_ref()
+            .is_some_and(|m| m.model == ModelKind::Network);
+        if !(self.is_coupled() && network) {
+            return Err(Error::case(
+                "output.micro_boxes",
+                "micro boxes are written by the network micro simulations of a coupled scene \
+                 (scene `channel` or `tensile` with micro.model = \"network\"); remove \
+                 output.micro_boxes",
+            ));
+        }
+        if o.micro_box_every.is_none() {
+            return Err(Error::case(
+                "output.micro_box_every",
+                "output.micro_boxes is given, so output.micro_box_every (the simulated time \
+                 between box snapshots, > 0) is required",
+            ));
+        }
+        for (k, id) in o.micro_boxes.iter().enumerate() {
+            if o.micro_boxes[..k].contains(id) {
+                return Err(Error::case(
+                    format!("output.micro_boxes[{k}]"),
+                    format!("particle {id} is listed twice"),
+                ));
+            }
+        }
         Ok(())
     }
 

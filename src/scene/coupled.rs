@@ -93,6 +93,7 @@ pub fn plan_lines<const D: usize>(
     n_polymer: usize,
 ) -> Result<Vec<(String, String)>> {
     check_coupling_interval(case, h, rho)?;
+    check_micro_boxes(case, n_polymer as u64)?;
     let scaling = case.coupling_scaling()?;
     let c = case
         .coupling
@@ -148,8 +149,27 @@ pub fn plan_lines<const D: usize>(
 /// Largest coupling diffusion number (see [`check_coupling_interval`]).
 pub const MAX_COUPLING_NUMBER: f64 = 0.0625;
 
+/// Refuse `output.micro_boxes` ids that are not macro fluid particles `0..n_polymer` (the
+/// ones carrying a micro simulation; walls come after them).
+pub fn check_micro_boxes(case: &Case, n_polymer: u64) -> Result<()> {
+    for (k, &id) in case.output.micro_boxes.iter().enumerate() {
+        if id >= n_polymer {
+            return Err(crate::Error::case(
+                format!("output.micro_boxes[{k}]"),
+                format!(
+                    "{id} is not a macro fluid particle: the fluid particles, which carry the \
+                     micro simulations, are 0 to {} (wall particles carry none)",
+                    n_polymer.saturating_sub(1)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The coupling of this rank for macro particles `0..n_polymer` (global ids): placement by
-/// cost over all ranks, this rank's micro simulations built, and the transport.
+/// cost over all ranks, this rank's micro simulations built, and the transport. Micro box
+/// snapshots (`output.micro_boxes`) go to `out`.
 pub fn coupler<const D: usize>(
     case: &Case,
     world: &World,
