@@ -71,6 +71,8 @@ pub struct MicroBatch<const D: usize> {
     pub busy_seconds: f64,
     /// Test hook: (macro particle, time) from which that micro simulation fails.
     pub inject_failure: Option<(u64, f64)>,
+    /// Micro box snapshots written after the intervals (`output.micro_boxes`).
+    pub boxes: Option<crate::io::fields::MicroBoxes>,
 }
 
 impl<const D: usize> MicroBatch<D> {
@@ -87,6 +89,7 @@ impl<const D: usize> MicroBatch<D> {
             failed: None,
             busy_seconds: 0.0,
             inject_failure: None,
+            boxes: None,
         }
     }
 
@@ -200,6 +203,9 @@ impl<const D: usize> MicroBatch<D> {
         let pi = self.scaling.macro_stress(&avg.mean);
         if !pi.iter().all(|x| x.is_finite()) {
             return Err(Error::numerics(format!("non-finite stress {pi}")));
+        }
+        if let Some(boxes) = self.boxes.as_mut() {
+            boxes.after_interval(id, &**model, time, span)?;
         }
         Ok((pi, model.broken_bond_fraction()))
     }

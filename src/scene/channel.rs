@@ -72,8 +72,8 @@ fn one(case: &Case, out: &Path, world: &World) -> Result<ChannelResult> {
     let ran = match (case.dim, case.is_coupled()) {
         (2, false) => Some(run_in::<2>(&p, world)?),
         (_, false) => Some(run_in::<3>(&p, world)?),
-        (2, true) => run_coupled::<2>(case, &p, world)?,
-        (_, true) => run_coupled::<3>(case, &p, world)?,
+        (2, true) => run_coupled::<2>(case, &p, world, out)?,
+        (_, true) => run_coupled::<3>(case, &p, world, out)?,
     };
     // Worker-only ranks of a coupled run have no macroscale.
     let Some((profiles, wall_force, steps, coupling)) = ran else {
@@ -140,11 +140,12 @@ fn run_coupled<const D: usize>(
     case: &Case,
     p: &ChannelParams,
     world: &World,
+    out: &Path,
 ) -> Result<Option<Ran>> {
     coupled::check_coupling_interval(case, p.h_factor * p.height / p.ny as f64, p.rho0)?;
     let n_polymer = fluid_count::<D>(p) as u64;
     let roles = coupled::roles(case, world, n_polymer as usize)?;
-    let mut coupler = coupled::coupler::<D>(case, world, roles.transport, n_polymer)?;
+    let mut coupler = coupled::coupler::<D>(case, world, roles.transport, n_polymer, out)?;
     let Some(comm) = roles.macro_comm else {
         coupler.serve_until_stop()?;
         return Ok(None);

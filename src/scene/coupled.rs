@@ -175,7 +175,9 @@ pub fn coupler<const D: usize>(
     world: &World,
     roles_transport: Box<dyn crate::coupling::transport::CouplingTransport>,
     n_polymer: u64,
+    out: &std::path::Path,
 ) -> Result<Coupler<D>> {
+    check_micro_boxes(case, n_polymer)?;
     let scaling = case.coupling_scaling()?;
     let span = case
         .coupling
@@ -221,6 +223,16 @@ pub fn coupler<const D: usize>(
     let mut batch = MicroBatch::new(models, scaling, world.rank());
     if let Some(c) = &case.coupling {
         batch.inject_failure = c.fail_particle.map(|id| (id, c.fail_time));
+    }
+    if let (false, Some(every)) = (
+        case.output.micro_boxes.is_empty(),
+        case.output.micro_box_every,
+    ) {
+        batch.boxes = Some(crate::io::fields::MicroBoxes::new(
+            out,
+            &case.output.micro_boxes,
+            every,
+        ));
     }
     Ok(Coupler::new(roles_transport, placement, batch, span, 0.0))
 }

@@ -2,9 +2,11 @@
 //! [`crate::continuum::tensile`] pulled between two walls. Writes `tensile.csv` with exactly
 //! the contract columns `time,strain,stress,width_ratio,broken_bond_fraction`, the
 //! diagnostics `tensile-diagnostics.csv` (area, middle-slice stretch, planar-extension
-//! estimate, closest pair, density range), field snapshots `fields-NNNN.vtk` (legacy VTK
-//! polydata: velocity, density, pressure, polymer stress, kind 0 fluid / 1 bottom wall / 2
-//! top wall) at the requested strains, and the final figures for `summary.json`.
+//! estimate, closest pair, density range), field snapshots at the requested strains
+//! (`output.fields`: `fields-NNNN.h5` with the ParaView index `fields.xdmf`, see
+//! [`crate::io::fields`], and/or legacy VTK polydata `fields-NNNN.vtk`; velocity, density,
+//! pressure, polymer stress, kind 0 fluid / 1 bottom wall / 2 top wall, micro broken-bond
+//! fraction), and the final figures for `summary.json`.
 //!
 //! The medium is [sdpd] (eta, zeta, c, rho0, p_background, kernel); its h and mass are not
 //! used (h = tensile.h_factor x dx, m = rho0 dx dy).
@@ -17,6 +19,7 @@ use crate::continuum::tensile::{
     RemedyChoice, Sample, TensileParams,
 };
 use crate::io::case::RemedyKind;
+use crate::io::fields::FieldSeries;
 use crate::io::output::{write_vtk_points, Csv, VtkField};
 use crate::io::Case;
 use crate::parallel::World;
@@ -150,7 +153,7 @@ pub fn run(case: &Case, world: &World, out: &Path) -> Result<Option<serde_json::
     }
     coupled::check_coupling_interval(case, p.h_factor * p.width / p.nx as f64, p.rho0)?;
     let n_polymer = n_fluid as u64;
-    let mut coupler = coupled::coupler::<2>(case, world, roles.transport, n_polymer)?;
+    let mut coupler = coupled::coupler::<2>(case, world, roles.transport, n_polymer, out)?;
     let Some(comm) = roles.macro_comm else {
         coupler.serve_until_stop()?;
         return Ok(None);
@@ -174,6 +177,10 @@ struct Writer {
     files: Option<Files>,
     dir: PathBuf,
     snapshots: Vec<serde_json::Value>,
+    /// The HDF5 + XDMF series (`output.fields` = `xdmf` or `both`).
+    series: Option<FieldSeries>,
+    /// Whether legacy VTK files are written too (`output.fields` = `vtk` or `both`).
+    vtk: bool,
 }
 
 impl Observer<2> for Writer {
@@ -207,11 +214,29 @@ impl Observer<2> for Writer {
         if self.files.is_none() {
             return Ok(());
         }
-        let name = format!("fields-{index:04}.vtk");
-        write_fields(&self.dir.join(&name), film, &records, s)?;
-        log::info!("snapshot {name} at strain {:.4}", s.strain);
+        let a = FieldArrays::new(film, &records);
+        let mut files = Vec::new();
+        if let Some(series) = self.series.as_mut() {
+            files.push(series.write(
+                s.time,
+                &[
+                    ("strain", s.strain),
+                    ("stress", s.stress),
+                    ("width_ratio", s.width_ratio),
+                ],
+                &a.points,
+                &a.fields(),
+            )?);
+        }
+        if self.vtk {
+            let name = format!("fields-{index:04}.vtk");
+            write_fields(&self.dir.join(&name), film, &records, s)?;
+            files.push(name);
+        }
+        log::info!("snapshot {} at strain {:.4}", files.join(", "), s.strain);
         self.snapshots.push(json!({
-            "file": name,
+            "file": files.first(),
+            "files": files,
             "strain": s.strain,
             "time": s.time,
             "stress": s.stress,
@@ -224,47 +249,79 @@ impl Observer<2> for Writer {
 /// One legacy VTK file of the film's particles (fluid and walls), from the records of all
 /// ranks sorted by global id.
 pub fn write_fields(path: &Path, film: &Film<2>, records: &[Record<2>], s: &Sample) -> Result<()> {
-    let eos = film.system.material().eos;
-    let points: Vec<[f64; 3]> = records.iter().map(|r| [r.pos[0], r.pos[1], 0.0]).collect();
-    let vel: Vec<[f64; 3]> = records.iter().map(|r| [r.vel[0], r.vel[1], 0.0]).collect();
-    let density: Vec<f64> = records.iter().map(|r| r.density).collect();
-    let pressure: Vec<f64> = records
-        .iter()
-        .map(|r| eos.pressure(r.mass * r.density))
-        .collect();
-    let pi: Vec<[f64; 9]> = records
-        .iter()
-        .map(|r| {
-            let m = r.polymer_stress;
-            [
-                m[(0, 0)],
-                m[(0, 1)],
-                0.0,
-                m[(1, 0)],
-                m[(1, 1)],
-                0.0,
-                0.0,
-                0.0,
-                0.0,
-            ]
-        })
-        .collect();
-    let kind: Vec<f64> = records
-        .iter()
-        .map(|r| r.wall.map_or(0.0, |w| w as f64 + 1.0))
-        .collect();
+    let a = FieldArrays::new(film, records);
     write_vtk_points(
         path,
         &format!("lhmm tensile film, t = {}, strain = {}", s.time, s.strain),
-        &points,
-        &[
-            VtkField::Vector("velocity", &vel),
-            VtkField::Scalar("density", &density),
-            VtkField::Scalar("pressure", &pressure),
-            VtkField::Tensor("polymer_stress", &pi),
-            VtkField::Scalar("kind", &kind),
-        ],
+        &a.points,
+        &a.fields(),
     )
+}
+
+/// The point data of a field snapshot, from the records of all ranks sorted by global id.
+struct FieldArrays {
+    points: Vec<[f64; 3]>,
+    vel: Vec<[f64; 3]>,
+    density: Vec<f64>,
+    pressure: Vec<f64>,
+    pi: Vec<[f64; 9]>,
+    kind: Vec<f64>,
+    broken: Vec<f64>,
+}
+
+impl FieldArrays {
+    fn new(film: &Film<2>, records: &[Record<2>]) -> Self {
+        let eos = film.system.material().eos;
+        let points: Vec<[f64; 3]> = records.iter().map(|r| [r.pos[0], r.pos[1], 0.0]).collect();
+        let vel: Vec<[f64; 3]> = records.iter().map(|r| [r.vel[0], r.vel[1], 0.0]).collect();
+        let density: Vec<f64> = records.iter().map(|r| r.density).collect();
+        let pressure: Vec<f64> = records
+            .iter()
+            .map(|r| eos.pressure(r.mass * r.density))
+            .collect();
+        let pi: Vec<[f64; 9]> = records
+            .iter()
+            .map(|r| {
+                let m = r.polymer_stress;
+                [
+                    m[(0, 0)],
+                    m[(0, 1)],
+                    0.0,
+                    m[(1, 0)],
+                    m[(1, 1)],
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                ]
+            })
+            .collect();
+        let kind: Vec<f64> = records
+            .iter()
+            .map(|r| r.wall.map_or(0.0, |w| w as f64 + 1.0))
+            .collect();
+        let broken: Vec<f64> = records.iter().map(|r| r.broken_fraction).collect();
+        FieldArrays {
+            points,
+            vel,
+            density,
+            pressure,
+            pi,
+            kind,
+            broken,
+        }
+    }
+
+    fn fields(&self) -> [VtkField<'_>; 6] {
+        [
+            VtkField::Vector("velocity", &self.vel),
+            VtkField::Scalar("density", &self.density),
+            VtkField::Scalar("pressure", &self.pressure),
+            VtkField::Tensor("polymer_stress", &self.pi),
+            VtkField::Scalar("kind", &self.kind),
+            VtkField::Scalar("broken_bond_fraction", &self.broken),
+        ]
+    }
 }
 
 fn one(
@@ -320,10 +377,13 @@ fn one(
     } else {
         None
     };
+    let format = case.output.fields;
     let mut w = Writer {
         files,
         dir: out.to_path_buf(),
         snapshots: Vec::new(),
+        series: format.xdmf().then(|| FieldSeries::new(out, "fields")),
+        vtk: format.vtk(),
     };
     let start = std::time::Instant::now();
     let res = run_film_with(&mut film, &mut w, source)?;
