@@ -1,6 +1,8 @@
 //! Malformed and out-of-range input: the binary exits with code 2 (never 101 = panic,
 //! never 0), names the offending key on stderr and does not panic.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -906,5 +908,61 @@ fn tau_m_comes_from_the_two_rates_or_is_given_not_both() {
     assert_rejected(
         &run_case(&one, &[]),
         &["coupling.gamma_dot_max", "both rates"],
+    );
+}
+
+#[test]
+fn unknown_field_output_format() {
+    let text = TENSILE.to_string() + "[output]\nfields = \"hdf5\"\n";
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["output.fields", "hdf5", "xdmf, vtk, both"],
+    );
+    let out = run_case(TENSILE, &["--set", "output.fields=vtk2"]);
+    assert_rejected(&out, &["output.fields", "xdmf, vtk, both"]);
+    let out = run_case(TENSILE, &["--set", "output.fields=both"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn micro_boxes_need_a_coupled_network_an_interval_and_fluid_ids() {
+    // Not a coupled network scene.
+    let text = TENSILE.to_string() + "[output]\nmicro_boxes = [0]\nmicro_box_every = 0.1\n";
+    assert_rejected(&run_case(&text, &[]), &["output.micro_boxes", "network"]);
+    let net = common::NETWORK_FILM;
+    // No interval, or a non-positive one.
+    let text = net.replace("micro_box_every = 0.1\n", "");
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["output.micro_box_every", "required"],
+    );
+    let text = net.replace("micro_box_every = 0.1", "micro_box_every = 0.0");
+    assert_rejected(&run_case(&text, &[]), &["output.micro_box_every"]);
+    // Listed twice.
+    let text = net.replace("micro_boxes = [0]", "micro_boxes = [0, 0]");
+    assert_rejected(&run_case(&text, &[]), &["output.micro_boxes[1]", "twice"]);
+    // 32 fluid particles (ids 0..31), then the walls: 32 is a wall particle, 1000 nothing.
+    for id in ["32", "1000"] {
+        let out = run_case(net, &["--set", &format!("output.micro_boxes=[3, {id}]")]);
+        assert_rejected(
+            &out,
+            &[
+                "output.micro_boxes[1]",
+                "not a macro fluid particle",
+                "0 to 31",
+            ],
+        );
+    }
+    let out = run_case(net, &["--set", "output.micro_boxes=[31]"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
 }

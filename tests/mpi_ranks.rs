@@ -2,8 +2,9 @@
 //! byte-identical tables and the same final figures on 1, 2 and 3 ranks (each replica owns
 //! its random stream, keyed by the case seed and the replica index). The macroscale channel,
 //! decomposed in slabs over the ranks, gives bit-identical profiles on 1, 2 and 3 ranks, and
-//! so does the tensile film (free surfaces, particle shifting) and the coupled Oldroyd-B
-//! channel with 1, 2 or 3 macro ranks.
+//! so does the tensile film (free surfaces, particle shifting; its `tensile.csv`, HDF5 field
+//! snapshots, XDMF index and VTK files) and the coupled Oldroyd-B channel with 1, 2 or 3
+//! macro ranks.
 
 mod common;
 
@@ -126,7 +127,7 @@ fn decomposed_channel_profiles_are_bit_identical_on_1_2_and_3_ranks() {
 }
 
 #[test]
-fn decomposed_tensile_film_is_bit_identical_on_1_and_2_ranks() {
+fn decomposed_tensile_film_is_bit_identical_on_1_2_and_3_ranks() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let case = root.join("cases/validation/tensile-newtonian.toml");
     let set = [
@@ -134,26 +135,71 @@ fn decomposed_tensile_film_is_bit_identical_on_1_and_2_ranks() {
         "tensile.final_strain=0.6",
         "--set",
         "tensile.snapshot_strains=[0.5]",
+        "--set",
+        "output.fields=both",
+    ];
+    // The HDF5 files hold no modification times: byte identity is the test.
+    let names = [
+        "tensile.csv",
+        "fields-0000.h5",
+        "fields.xdmf",
+        "fields-0000.vtk",
     ];
     let mut files = Vec::new();
-    for ranks in [1, 2] {
+    for ranks in [1, 2, 3] {
         let out = Path::new(env!("CARGO_TARGET_TMPDIR"))
             .join(format!("mpi_ranks-{}-tensile{ranks}", std::process::id()));
         common::mpirun_ok(ranks, &case, &out, &set);
-        files.push([
-            std::fs::read(out.join("tensile.csv")).unwrap(),
-            std::fs::read(out.join("fields-0000.vtk")).unwrap(),
-        ]);
+        files.push(
+            names
+                .iter()
+                .map(|f| std::fs::read(out.join(f)).unwrap_or_else(|_| panic!("{f} missing")))
+                .collect::<Vec<_>>(),
+        );
     }
     assert!(files[0][0].len() > 1000);
-    assert_eq!(
-        files[0][0], files[1][0],
-        "tensile.csv differs between 1 and 2 ranks"
-    );
-    assert_eq!(
-        files[0][1], files[1][1],
-        "fields differ between 1 and 2 ranks"
-    );
+    assert!(files[0][1].len() > 10_000, "fields-0000.h5 is nearly empty");
+    for (k, f) in names.iter().enumerate() {
+        for r in 1..3 {
+            assert!(
+                files[0][k] == files[r][k],
+                "{f} differs between 1 and {} ranks",
+                r + 1
+            );
+        }
+    }
+}
+
+#[test]
+fn micro_boxes_are_the_same_bits_on_1_and_2_ranks() {
+    // Boxes 0 and 31 sit on different workers with 2 ranks (placement by cost).
+    let case = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("mpi_ranks-{}-network.toml", std::process::id()));
+    std::fs::write(&case, common::NETWORK_FILM).unwrap();
+    let set = ["--set", "output.micro_boxes=[0, 31]"];
+    let mut names = vec!["fields-0000.h5".to_string(), "tensile.csv".to_string()];
+    for id in [0, 31] {
+        names.push(format!("micro-{id}.xdmf"));
+        names.extend((0..4).map(|k| format!("micro-{id}-{k:04}.h5")));
+    }
+    let mut files = Vec::new();
+    for ranks in [1, 2] {
+        let out = Path::new(env!("CARGO_TARGET_TMPDIR"))
+            .join(format!("mpi_ranks-{}-boxes{ranks}", std::process::id()));
+        common::mpirun_ok(ranks, &case, &out, &set);
+        files.push(
+            names
+                .iter()
+                .map(|f| std::fs::read(out.join(f)).unwrap_or_else(|_| panic!("{f} missing")))
+                .collect::<Vec<_>>(),
+        );
+    }
+    for (k, f) in names.iter().enumerate() {
+        assert!(
+            files[0][k] == files[1][k],
+            "{f} differs between 1 and 2 ranks"
+        );
+    }
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! Scene `tensile` through the binary: the contract columns of `tensile.csv`, VTK snapshots
-//! at the requested strains, the summary, and a clean numerical stop (exit 3, no NaN in the
+//! at the requested strains (with `output.fields = "both"`; the HDF5 + XDMF snapshots are
+//! checked in tests/fields.rs), the summary, and a clean numerical stop (exit 3, no NaN in the
 //! outputs) when the film clumps without a remedy. The physics is judged in
 //! tests/continuum_tensile.rs.
 
@@ -33,6 +34,7 @@ fn tensile_scene_writes_the_curve_snapshots_and_summary() {
             "tensile.final_strain=0.3",
             "tensile.sample_strain=0.05",
             "tensile.snapshot_strains=[0.0, 0.3]",
+            "output.fields=both",
         ],
         "short",
     );
@@ -55,6 +57,7 @@ fn tensile_scene_writes_the_curve_snapshots_and_summary() {
     );
     for k in 0..2 {
         let vtk = std::fs::read_to_string(out.join(format!("fields-{k:04}.vtk"))).unwrap();
+        assert!(out.join(format!("fields-{k:04}.h5")).exists());
         assert!(vtk.starts_with("# vtk DataFile Version 3.0"));
         for field in [
             "POINTS 460 double",
@@ -62,6 +65,7 @@ fn tensile_scene_writes_the_curve_snapshots_and_summary() {
             "SCALARS density",
             "SCALARS pressure",
             "TENSORS polymer_stress",
+            "SCALARS broken_bond_fraction",
         ] {
             assert!(vtk.contains(field), "fields-{k:04}.vtk lacks {field}");
         }

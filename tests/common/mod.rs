@@ -29,3 +29,46 @@ pub fn mpirun_ok(ranks: usize, case: &Path, out: &Path, extra: &[&str]) -> Strin
     assert!(o.status.success(), "mpirun -n {ranks} failed\n{log}");
     log
 }
+
+/// A small coupled network film (a few seconds in release mode): 32 fluid particles, each with a 144-particle gel/sol network box
+/// (two realizations), pulled to strain 0.05 (t = 0.4, 20 coupling intervals).
+pub const NETWORK_FILM: &str = r#"scene = "tensile"
+dim = 2
+seed = 3
+[box]
+cells = [12, 12]
+[sdpd]
+h = 3.0
+eta = 1.0
+kbt = 1.0
+c = 10.0
+[macro]
+kernel = "wendland_c2"
+eta = 0.1
+c = 10.0
+rho0 = 1.0
+[tensile]
+width = 1.0
+length = 2.0
+nx = 4
+pull_speed = 0.25
+final_strain = 0.05
+sample_strain = 0.01
+snapshot_strains = [0.05]
+[micro]
+model = "network"
+[micro.network]
+phi_gel = 0.69
+c_d = 3
+k_s = 50.0
+r_c = 1.8
+equilibration_time = 1.0
+formation_time = 5.0
+[coupling]
+t_coupling = 0.02
+alpha = 0.1
+realizations = 2
+[output]
+micro_boxes = [0]
+micro_box_every = 0.1
+"#;
