@@ -478,7 +478,7 @@ fn a_coupled_network_film_writes_the_requested_micro_boxes() {
         let bonds = f.dataset("bonds").unwrap();
         let shape = bonds.shape();
         assert_eq!(shape[1], 2);
-        assert!(shape[0] > 100, "a formed network: {shape:?}");
+        assert!(shape[0] > 50, "a formed network: {shape:?}");
         let idx = bonds.read_raw::<i32>().unwrap();
         assert!(idx.iter().all(|&i| i >= 0 && (i as usize) < n));
         let kind = f.dataset("kind").unwrap().read_raw::<f64>().unwrap();
@@ -513,4 +513,22 @@ fn a_coupled_network_film_writes_the_requested_micro_boxes() {
         .iter()
         .zip(&kind)
         .all(|(&b, &k)| k == 0.0 || b == 0.0));
+    let fluid: Vec<f64> = broken[..32].to_vec();
+    assert!(kind[..32].iter().all(|&k| k == 0.0), "fluid ids come first");
+    assert!(
+        fluid.iter().any(|&b| b > 0.0) && fluid.iter().any(|&b| b != fluid[0]),
+        "each particle has its own micro simulation: {fluid:?}"
+    );
+    // Their mean (in id order) is the film's broken_bond_fraction of the last row.
+    let csv = std::fs::read_to_string(out.join("tensile.csv")).unwrap();
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let mean = fluid.iter().sum::<f64>() / 32.0;
+    assert!((last[4] - mean).abs() < 1e-12, "{} vs {mean}", last[4]);
+    eprintln!("broken bond fraction: mean {mean:.4} over the fluid");
 }

@@ -171,7 +171,7 @@ fn decomposed_tensile_film_is_bit_identical_on_1_2_and_3_ranks() {
 }
 
 #[test]
-fn micro_boxes_are_the_same_bits_on_1_and_2_ranks() {
+fn micro_boxes_and_broken_fractions_are_the_same_bits_on_1_and_2_ranks() {
     // Boxes 0 and 31 sit on different workers with 2 ranks (placement by cost).
     let case = Path::new(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("mpi_ranks-{}-network.toml", std::process::id()));
@@ -183,9 +183,15 @@ fn micro_boxes_are_the_same_bits_on_1_and_2_ranks() {
         names.extend((0..4).map(|k| format!("micro-{id}-{k:04}.h5")));
     }
     let mut files = Vec::new();
-    for ranks in [1, 2] {
-        let out = Path::new(env!("CARGO_TARGET_TMPDIR"))
-            .join(format!("mpi_ranks-{}-boxes{ranks}", std::process::id()));
+    // 1 rank; 2 ranks with one macro rank; 2 ranks with the film in two slabs (the
+    // broken-bond fractions travel with the particles).
+    for (ranks, macro_ranks) in [(1, 1), (2, 1), (2, 2)] {
+        let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!(
+            "mpi_ranks-{}-boxes{ranks}{macro_ranks}",
+            std::process::id()
+        ));
+        let m = format!("run.macro_ranks={macro_ranks}");
+        let set = [set[0], set[1], "--set", &m];
         common::mpirun_ok(ranks, &case, &out, &set);
         files.push(
             names
@@ -195,10 +201,9 @@ fn micro_boxes_are_the_same_bits_on_1_and_2_ranks() {
         );
     }
     for (k, f) in names.iter().enumerate() {
-        assert!(
-            files[0][k] == files[1][k],
-            "{f} differs between 1 and 2 ranks"
-        );
+        for r in 1..3 {
+            assert!(files[0][k] == files[r][k], "{f} differs in run {r}");
+        }
     }
 }
 

@@ -469,6 +469,28 @@ mod tests {
     }
 
     #[test]
+    fn snapshot_shows_the_particles_kinds_and_intact_bonds() {
+        let mut net = Network::new(fluid_box(12, 4, 0.01), params(), 5, 0).unwrap();
+        net.form().unwrap();
+        net.advance(&Matrix::<2>::new(0.0, 0.5, 0.0, 0.0), 0.1)
+            .unwrap();
+        let snap = net.snapshot().unwrap();
+        let n = net.system.particles.len();
+        assert_eq!(snap.positions, net.system.particles.pos);
+        assert_eq!(snap.velocity.len(), n);
+        assert_eq!(snap.cell, *net.system.cell.matrix());
+        assert_eq!(snap.time, net.time());
+        let gel = net.gel.iter().filter(|&&g| g).count();
+        assert_eq!(snap.kind.iter().filter(|&&k| k == 1.0).count(), gel);
+        assert_eq!(snap.bonds.len(), net.bonds().len());
+        assert!(!snap.bonds.is_empty());
+        for [i, j] in &snap.bonds {
+            assert!((*i as usize) < n && (*j as usize) < n);
+            assert!(net.gel[*i as usize] && net.gel[*j as usize]);
+        }
+    }
+
+    #[test]
     fn save_restore_continues_bit_for_bit() {
         let mut a = Network::new(fluid_box(12, 2, 0.01), params(), 5, 1).unwrap();
         a.form().unwrap();

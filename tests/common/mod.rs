@@ -30,8 +30,10 @@ pub fn mpirun_ok(ranks: usize, case: &Path, out: &Path, extra: &[&str]) -> Strin
     log
 }
 
-/// A small coupled network film (a few seconds in release mode): 32 fluid particles, each with a 144-particle gel/sol network box
-/// (two realizations), pulled to strain 0.05 (t = 0.4, 20 coupling intervals).
+/// A small coupled network film (under a second in release mode): 32 fluid particles, each
+/// with a 144-particle gel/sol network box (two realizations; bonds break at 1.3 r0, so a
+/// few percent break under the thermal noise alone), pulled to strain 0.05 (t = 0.4, 20
+/// coupling intervals). Micro box of particle 0 every 0.1.
 pub const NETWORK_FILM: &str = r#"scene = "tensile"
 dim = 2
 seed = 3
@@ -61,7 +63,7 @@ model = "network"
 phi_gel = 0.69
 c_d = 3
 k_s = 50.0
-r_c = 1.8
+r_c = 1.3
 equilibration_time = 1.0
 formation_time = 5.0
 [coupling]
