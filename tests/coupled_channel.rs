@@ -279,7 +279,7 @@ fn coupled_tensile_film_with_fast_relaxing_polymer_is_newtonian_on_any_rank_coun
     let mut set2 = set.to_vec();
     set2.extend(["--set", "run.macro_ranks=1"]);
     common::mpirun_ok(2, &case, &two, &set2);
-    for name in ["tensile.csv", "fields-0000.vtk"] {
+    for name in ["tensile.csv", "fields-0000.h5", "fields.xdmf"] {
         assert_eq!(
             std::fs::read(one.join(name)).unwrap(),
             std::fs::read(two.join(name)).unwrap(),
