@@ -69,9 +69,10 @@ fn reference() -> &'static Path {
     })
 }
 
-/// The outputs that must be bit-identical: the tables and every field file both have.
+/// The outputs that must be bit-identical: the tables, the XDMF index (it lists the
+/// snapshots from before the restart too) and every field file both have.
 fn assert_same_outputs(a: &Path, b: &Path, what: &str) {
-    for table in ["tensile.csv", "tensile-diagnostics.csv"] {
+    for table in ["tensile.csv", "tensile-diagnostics.csv", "fields.xdmf"] {
         let (x, y) = (
             std::fs::read(a.join(table)).unwrap(),
             std::fs::read(b.join(table)).unwrap_or_default(),

@@ -9,6 +9,7 @@
 pub mod case;
 pub mod checkpoint;
 pub mod cli;
+pub mod fields;
 pub mod h5;
 pub mod output;
 pub mod overrides;

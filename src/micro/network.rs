@@ -4,7 +4,7 @@
 //! come within a capture distance bond while both have fewer than c_d bonds.
 
 use crate::micro::cell::Matrix;
-use crate::micro::model::{MicroModel, ModelState, StressAverage};
+use crate::micro::model::{BoxSnapshot, MicroModel, ModelState, StressAverage};
 use crate::micro::stress::{batch_mean_stderr, deviatoric, StressMean, StressParts};
 use crate::sdpd::bonds::{Bonds, Morse};
 use crate::sdpd::noise;
@@ -343,6 +343,23 @@ impl<const D: usize> MicroModel<D> for Network<D> {
         Some(self.system.timings)
     }
 
+    fn snapshot(&self) -> Option<BoxSnapshot<D>> {
+        let p = &self.system.particles;
+        let b = self.bonds();
+        Some(BoxSnapshot {
+            time: self.system.time,
+            cell: *self.system.cell.matrix(),
+            positions: p.pos.clone(),
+            velocity: p.vel.clone(),
+            kind: self
+                .gel
+                .iter()
+                .map(|&g| if g { 1.0 } else { 0.0 })
+                .collect(),
+            bonds: b.i.iter().zip(&b.j).map(|(&i, &j)| [i, j]).collect(),
+        })
+    }
+
     /// Bonds broken since formation / bonds present after formation.
     fn reseed(&mut self, seed: u64, id: u64) {
         self.system.rng = crate::sdpd::noise::stream(seed, id);
@@ -449,6 +466,28 @@ mod tests {
         }
         assert!(st.max_bond_length <= 1.8);
         assert_eq!(st.bonds_per_gel_histogram.iter().sum::<usize>(), 276);
+    }
+
+    #[test]
+    fn snapshot_shows_the_particles_kinds_and_intact_bonds() {
+        let mut net = Network::new(fluid_box(12, 4, 0.01), params(), 5, 0).unwrap();
+        net.form().unwrap();
+        net.advance(&Matrix::<2>::new(0.0, 0.5, 0.0, 0.0), 0.1)
+            .unwrap();
+        let snap = net.snapshot().unwrap();
+        let n = net.system.particles.len();
+        assert_eq!(snap.positions, net.system.particles.pos);
+        assert_eq!(snap.velocity.len(), n);
+        assert_eq!(snap.cell, *net.system.cell.matrix());
+        assert_eq!(snap.time, net.time());
+        let gel = net.gel.iter().filter(|&&g| g).count();
+        assert_eq!(snap.kind.iter().filter(|&&k| k == 1.0).count(), gel);
+        assert_eq!(snap.bonds.len(), net.bonds().len());
+        assert!(!snap.bonds.is_empty());
+        for [i, j] in &snap.bonds {
+            assert!((*i as usize) < n && (*j as usize) < n);
+            assert!(net.gel[*i as usize] && net.gel[*j as usize]);
+        }
     }
 
     #[test]

@@ -53,8 +53,9 @@ pub struct Checkpointer {
     /// Checkpoints written by this run: path, wall time it took [s], size [bytes].
     pub written: Vec<(PathBuf, f64, u64)>,
     /// Wall time of opening the restart checkpoint and restoring every state from it on
-    /// this rank [s] (set by the scene).
+    /// this rank [s] (see [`Self::restored`]).
     pub restart_seconds: Option<f64>,
+    opened_at: Option<Instant>,
 }
 
 impl Checkpointer {
@@ -86,6 +87,7 @@ impl Checkpointer {
             macro_ranks,
             written: Vec::new(),
             restart_seconds: None,
+            opened_at: None,
         })
     }
 
@@ -93,6 +95,7 @@ impl Checkpointer {
     /// rank of `io`; refused everywhere if refused anywhere. Sets the time schedule to
     /// continue from it.
     pub fn open(&mut self, arg: &str, force: bool) -> Result<Checkpoint> {
+        self.opened_at = Some(Instant::now());
         let opened = checkpoint::resolve(arg, &self.store, &self.identity, force);
         let status = opened.as_ref().map(|_| ()).map_err(|e| e.clone());
         checkpoint::agree(&self.io, status)?;
@@ -112,6 +115,11 @@ impl Checkpointer {
         }
         self.last_time = c.header.time;
         Ok(c)
+    }
+
+    /// Every state is restored from the checkpoint: its read time is known.
+    pub fn restored(&mut self) {
+        self.restart_seconds = self.opened_at.map(|t| t.elapsed().as_secs_f64());
     }
 
     /// A run that starts afresh (rank 0): the checkpoints of an earlier run in the same

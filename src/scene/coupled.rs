@@ -94,6 +94,7 @@ pub fn plan_lines<const D: usize>(
     n_polymer: usize,
 ) -> Result<Vec<(String, String)>> {
     check_coupling_interval(case, h, rho)?;
+    check_micro_boxes(case, n_polymer as u64)?;
     let scaling = case.coupling_scaling()?;
     let c = case
         .coupling
@@ -149,8 +150,27 @@ pub fn plan_lines<const D: usize>(
 /// Largest coupling diffusion number (see [`check_coupling_interval`]).
 pub const MAX_COUPLING_NUMBER: f64 = 0.0625;
 
+/// Refuse `output.micro_boxes` ids that are not macro fluid particles `0..n_polymer` (the
+/// ones carrying a micro simulation; walls come after them).
+pub fn check_micro_boxes(case: &Case, n_polymer: u64) -> Result<()> {
+    for (k, &id) in case.output.micro_boxes.iter().enumerate() {
+        if id >= n_polymer {
+            return Err(crate::Error::case(
+                format!("output.micro_boxes[{k}]"),
+                format!(
+                    "{id} is not a macro fluid particle: the fluid particles, which carry the \
+                     micro simulations, are 0 to {} (wall particles carry none)",
+                    n_polymer.saturating_sub(1)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The coupling of this rank for macro particles `0..n_polymer` (global ids): placement by
-/// cost over all ranks, this rank's micro simulations built, and the transport.
+/// cost over all ranks, this rank's micro simulations built, and the transport. Micro box
+/// snapshots (`output.micro_boxes`) go to `out`.
 ///
 /// With `restart`, every micro simulation is restored from the checkpoint instead (wherever
 /// it was placed when written) and the coupling continues from the saved progress.
@@ -159,8 +179,10 @@ pub fn coupler<const D: usize>(
     world: &World,
     roles_transport: Box<dyn crate::coupling::transport::CouplingTransport>,
     n_polymer: u64,
+    out: &std::path::Path,
     restart: Option<(&Checkpoint, CoupledState)>,
 ) -> Result<Coupler<D>> {
+    check_micro_boxes(case, n_polymer)?;
     let scaling = case.coupling_scaling()?;
     let span = case
         .coupling
@@ -211,6 +233,16 @@ pub fn coupler<const D: usize>(
     let mut batch = MicroBatch::new(models, scaling, world.rank());
     if let Some(c) = &case.coupling {
         batch.inject_failure = c.fail_particle.map(|id| (id, c.fail_time));
+    }
+    if let (false, Some(every)) = (
+        case.output.micro_boxes.is_empty(),
+        case.output.micro_box_every,
+    ) {
+        batch.boxes = Some(crate::io::fields::MicroBoxes::new(
+            out,
+            &case.output.micro_boxes,
+            every,
+        ));
     }
     let mut coupler = Coupler::new(roles_transport, placement, batch, span, 0.0);
     if let Some((_, st)) = restart {
@@ -361,6 +393,7 @@ fn exchange_interval<const D: usize>(
     let grads: Vec<_> = sys.owned_fluid().map(|i| (sys.gid[i], g[i])).collect();
     let answers = coupler.exchange(&grads)?;
     sys.set_polymer_stress(answers.iter().map(|a| (a.id, a.stress)));
+    sys.set_broken_fraction(answers.iter().map(|a| (a.id, a.broken_fraction)));
     Ok(answers)
 }
 
