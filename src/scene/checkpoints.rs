@@ -56,6 +56,8 @@ pub struct Checkpointer {
     /// this rank [s] (see [`Self::restored`]).
     pub restart_seconds: Option<f64>,
     opened_at: Option<Instant>,
+    /// Time of the last checkpoint written (the end of a run needs no second one there).
+    last_written: Option<f64>,
 }
 
 impl Checkpointer {
@@ -88,6 +90,7 @@ impl Checkpointer {
             written: Vec::new(),
             restart_seconds: None,
             opened_at: None,
+            last_written: None,
         })
     }
 
@@ -161,7 +164,8 @@ impl Checkpointer {
             .is_some_and(|e| (time / e).floor() > (self.last_time / e).floor());
         self.last_time = time;
         let stop = v[0] > 0.0 && !last;
-        let write = stop || v[1] > 0.0 || time_due || (last && (self.at_end || v[0] > 0.0));
+        let at_end = last && (self.at_end || v[0] > 0.0) && self.last_written != Some(time);
+        let write = stop || v[1] > 0.0 || time_due || at_end;
         (write, stop)
     }
 
@@ -172,6 +176,7 @@ impl Checkpointer {
         let path = checkpoint::write(&self.store, &self.io, &self.identity, header, part)?;
         let seconds = start.elapsed().as_secs_f64();
         self.last_wall = Instant::now();
+        self.last_written = Some(header.time);
         if mpi::topology::Communicator::rank(&self.io) == 0 {
             log::info!(
                 "checkpoint {} written in {seconds:.2} s (t = {:.6}, step {})",
