@@ -405,3 +405,70 @@ fn bad_checkpoints_are_refused_with_the_reason() {
         }
     }
 }
+
+#[test]
+fn newtonian_film_restarts_bit_for_bit_on_more_macro_ranks() {
+    // Every rank is a macro rank here: written by 2, continued by 3 slabs.
+    let case = root().join("cases/validation/tensile-newtonian.toml");
+    let case = case.to_str().unwrap();
+    let snaps = "tensile.snapshot_strains=[0.2, 0.4]";
+    let go = |ranks: usize, out: &Path, extra: &[&str]| {
+        let o = Command::new("mpirun")
+            .current_dir(root())
+            .args(["-n", &ranks.to_string(), "--oversubscribe"])
+            .arg(env!("CARGO_BIN_EXE_lhmm-mpi"))
+            .args([case, "--out", out.to_str().unwrap(), "--set", snaps])
+            .args(extra)
+            .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+            .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+            .output()
+            .unwrap();
+        let log = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(o.status.success(), "{log}");
+        log
+    };
+    let full = scratch("newtonian-full");
+    go(2, &full, &["--set", "tensile.final_strain=0.4"]);
+    let half = scratch("newtonian-half");
+    go(2, &half, &["--set", "tensile.final_strain=0.2"]);
+    let d = with_checkpoints("newtonian-cont", &half);
+    let log = go(
+        3,
+        &d,
+        &["--set", "tensile.final_strain=0.4", "--restart", "latest"],
+    );
+    assert!(log.contains("restarted from"), "{log}");
+    assert_same_outputs(&full, &d, "Newtonian film continued on 3 macro ranks");
+}
+
+#[test]
+fn micro_boxes_and_an_odd_final_strain_continue_bit_for_bit() {
+    // final_strain 0.15 is no exact multiple of sample_strain 0.025 in floating point; the
+    // restart continues in the same directory (the way a job chain does), so the micro box
+    // series of the workers continue their numbering and index from the files already there.
+    let boxes = [
+        "--set",
+        "output.micro_boxes=[0, 40]",
+        "--set",
+        "output.micro_box_every=0.1",
+    ];
+    let full = scratch("boxes-full");
+    run_ok(2, &full, &boxes);
+    let d = scratch("boxes");
+    let mut first = boxes.to_vec();
+    first.extend(["--set", "tensile.final_strain=0.15"]);
+    run_ok(2, &d, &first);
+    let mut more = boxes.to_vec();
+    more.extend(["--restart", "latest"]);
+    run_ok(3, &d, &more);
+    let mut compared = 0;
+    for e in std::fs::read_dir(&full).unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with("micro-") || name.starts_with("fields") || name.starts_with("tensile") {
+            let same = std::fs::read(e.path()).unwrap() == std::fs::read(d.join(&name)).unwrap();
+            assert!(same, "{name} differs after the restart");
+            compared += 1;
+        }
+    }
+    assert!(compared >= 20, "{compared} files compared");
+}

@@ -689,7 +689,14 @@ pub fn run_film_from<const D: usize>(
     for k in 0..=n_samples {
         targets.push((t_of(k as f64 * p.sample_strain), true, None));
     }
-    targets.push((t_of(p.final_strain), true, None));
+    // The end is a sample of its own unless it falls on one: then that sample's time, so
+    // the steps do not depend on final_strain and a run extended by a restart stays the
+    // same bits as one run to the longer strain.
+    let tol = 1e-9 * t_of(p.sample_strain);
+    let t_final = t_of(p.final_strain);
+    if targets.iter().all(|x| (x.0 - t_final).abs() > tol) {
+        targets.push((t_final, true, None));
+    }
     for (k, &e) in p.snapshot_strains.iter().enumerate() {
         if !(e >= 0.0 && e.is_finite()) {
             return Err(Error::case(
@@ -709,8 +716,7 @@ pub fn run_film_from<const D: usize>(
         targets.push((t_of(e), false, Some(k)));
     }
     targets.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // Merge targets closer than 1e-9 of the run time.
-    let tol = 1e-9 * t_of(p.final_strain);
+    // Merge targets closer than 1e-9 of the sample interval.
     let mut merged: Vec<(f64, bool, Vec<usize>)> = Vec::new();
     for (t, sample, snap) in targets {
         match merged.last_mut() {

@@ -396,7 +396,66 @@ pub struct BoxSeries {
     steps: Vec<Step>,
 }
 
+/// The index entry of box snapshot `file` at `time` with `n` particles and `m` bonds.
+fn box_step(file: &str, time: f64, n: usize, m: usize) -> Step {
+    let geometry = Item::float("positions", &[n, 3]);
+    let mut grids = vec![Grid {
+        name: "particles".into(),
+        topology: "Polyvertex".into(),
+        elements: n,
+        nodes_per_element: 1,
+        connectivity: Item::int("vertices", &[n]),
+        geometry: geometry.clone(),
+        attributes: vec![
+            (
+                "velocity".into(),
+                "Vector".into(),
+                Item::float("velocity", &[n, 3]),
+            ),
+            ("kind".into(), "Scalar".into(), Item::float("kind", &[n])),
+        ],
+    }];
+    // A grid without elements upsets readers: no bonds, no bond grid (the dataset `/bonds`
+    // of shape 0 x 2 is still in the file).
+    if m > 0 {
+        grids.push(Grid {
+            name: "bonds".into(),
+            topology: "Polyline".into(),
+            elements: m,
+            nodes_per_element: 2,
+            connectivity: Item::int("bonds", &[m, 2]),
+            geometry,
+            attributes: Vec::new(),
+        });
+    }
+    Step {
+        name: file.trim_end_matches(".h5").to_string(),
+        time,
+        file: file.to_string(),
+        grids,
+    }
+}
+
 impl BoxSeries {
+    /// The series of the box of macro particle `id` continued after a restart at `time`:
+    /// the snapshots already in `dir` up to `time` are listed again (from their files) and
+    /// the next one takes the next number (later ones, from after the checkpoint, are
+    /// overwritten as the run writes them again).
+    pub fn resume(dir: &Path, id: u64, time: f64) -> Self {
+        let mut s = BoxSeries::new(dir, id);
+        loop {
+            let file = format!("{}-{:04}.h5", s.stem, s.steps.len());
+            let Some(step) = read_box_step(&dir.join(&file), &file) else {
+                break;
+            };
+            if step.time > time * (1.0 + 1e-12) {
+                break;
+            }
+            s.steps.push(step);
+        }
+        s
+    }
+
     /// An empty series of the box of macro particle `id`, written into `dir`.
     pub fn new(dir: &Path, id: u64) -> Self {
         BoxSeries {
@@ -446,10 +505,10 @@ impl BoxSeries {
         h5.attr_array("cell", &[3, 3], &cell)?;
         let pos: Vec<[f64; 3]> = snap.positions.iter().map(|x| pad3(x.as_slice())).collect();
         let vel: Vec<[f64; 3]> = snap.velocity.iter().map(|x| pad3(x.as_slice())).collect();
-        let geometry = h5.floats("positions", &[n, 3], pos.as_flattened())?;
-        let connectivity = h5.ints("vertices", &[n], &vertices(n)?)?;
-        let velocity = h5.floats("velocity", &[n, 3], vel.as_flattened())?;
-        let kind = h5.floats("kind", &[n], &snap.kind)?;
+        h5.floats("positions", &[n, 3], pos.as_flattened())?;
+        h5.ints("vertices", &[n], &vertices(n)?)?;
+        h5.floats("velocity", &[n, 3], vel.as_flattened())?;
+        h5.floats("kind", &[n], &snap.kind)?;
         let bonds: Vec<i32> = snap
             .bonds
             .iter()
@@ -465,43 +524,21 @@ impl BoxSeries {
                 }
             })
             .collect::<Result<_>>()?;
-        let bond_item = h5.ints("bonds", &[m, 2], &bonds)?;
+        h5.ints("bonds", &[m, 2], &bonds)?;
         h5.finish()?;
-        let name = file.trim_end_matches(".h5").to_string();
-        let mut grids = vec![Grid {
-            name: "particles".into(),
-            topology: "Polyvertex".into(),
-            elements: n,
-            nodes_per_element: 1,
-            connectivity,
-            geometry: geometry.clone(),
-            attributes: vec![
-                ("velocity".into(), "Vector".into(), velocity),
-                ("kind".into(), "Scalar".into(), kind),
-            ],
-        }];
-        // A grid without elements upsets readers: no bonds, no bond grid (the dataset
-        // `/bonds` of shape 0 x 2 is still in the file).
-        if m > 0 {
-            grids.push(Grid {
-                name: "bonds".into(),
-                topology: "Polyline".into(),
-                elements: m,
-                nodes_per_element: 2,
-                connectivity: bond_item,
-                geometry,
-                attributes: Vec::new(),
-            });
-        }
-        self.steps.push(Step {
-            name,
-            time,
-            file: file.clone(),
-            grids,
-        });
+        self.steps.push(box_step(&file, time, n, m));
         write_atomic(&self.xdmf_path(), &xdmf(&self.stem, &self.steps))?;
         Ok(file)
     }
+}
+
+/// The index entry of an existing box snapshot file (`None` if absent or unreadable).
+fn read_box_step(path: &Path, file: &str) -> Option<Step> {
+    let f = hdf5::File::open(path).ok()?;
+    let time = f.attr("time").ok()?.read_scalar::<f64>().ok()?;
+    let n = f.dataset("positions").ok()?.shape().first().copied()?;
+    let m = f.dataset("bonds").ok()?.shape().first().copied()?;
+    Some(box_step(file, time, n, m))
 }
 
 /// The micro box snapshots a worker writes (`output.micro_boxes`, `output.micro_box_every`):
@@ -521,6 +558,18 @@ impl MicroBoxes {
             series: ids
                 .iter()
                 .map(|&id| (id, BoxSeries::new(dir, id)))
+                .collect(),
+        }
+    }
+
+    /// The snapshots of `ids` continued after a restart at `time` (see
+    /// [`BoxSeries::resume`]).
+    pub fn resume(dir: &Path, ids: &[u64], every: f64, time: f64) -> Self {
+        MicroBoxes {
+            every,
+            series: ids
+                .iter()
+                .map(|&id| (id, BoxSeries::resume(dir, id, time)))
                 .collect(),
         }
     }

@@ -238,11 +238,13 @@ pub fn coupler<const D: usize>(
         case.output.micro_boxes.is_empty(),
         case.output.micro_box_every,
     ) {
-        batch.boxes = Some(crate::io::fields::MicroBoxes::new(
-            out,
-            &case.output.micro_boxes,
-            every,
-        ));
+        let ids = &case.output.micro_boxes;
+        batch.boxes = Some(match &restart {
+            Some((_, st)) => {
+                crate::io::fields::MicroBoxes::resume(out, ids, every, st.coupling.time)
+            }
+            None => crate::io::fields::MicroBoxes::new(out, ids, every),
+        });
     }
     let mut coupler = Coupler::new(roles_transport, placement, batch, span, 0.0);
     if let Some((_, st)) = restart {
