@@ -10,7 +10,7 @@
 //!   macro rank, their forces and rates of the last evaluation, the walls and time;
 //! - `micro/bytes` (u8) and `micro/index` (u64 rows `id, offset, length, hash`): the
 //!   complete state of every micro simulation ([`crate::micro::model::ModelState`] bytes),
-//!   each worker writing its own.
+//!   each worker writing its own, and `micro/placement` (u64 rows `id, worker`).
 //!
 //! A checkpoint is written under `checkpoint-<step>.h5.tmp`, closed (all ranks' data on
 //! disk), synced, then renamed by rank 0: a kill at any moment leaves either the previous
@@ -338,6 +338,11 @@ fn write_file(
         at += b.len() as u64;
     }
     f.segments("micro/index", &index)?;
+    // The placement when written (micro simulation, worker): informative, since a restart
+    // places them anew for its own ranks.
+    let rank = comm.rank() as u64;
+    let placement: Vec<u64> = part.micro.iter().flat_map(|(id, _)| [*id, rank]).collect();
+    f.segments("micro/placement", &placement)?;
     f.attr("complete", 1u64)?;
     f.close()
 }
