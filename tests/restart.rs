@@ -28,6 +28,11 @@ fn scratch(name: &str) -> PathBuf {
 /// The command of `lhmm-mpi CASE --out out extra` on `ranks` ranks (1: without mpirun, a
 /// singleton), output directory kept.
 fn command(ranks: usize, out: &Path, extra: &[&str]) -> Command {
+    command_for(CASE, ranks, out, extra)
+}
+
+/// [`command`] for another case.
+fn command_for(case: &str, ranks: usize, out: &Path, extra: &[&str]) -> Command {
     let mut c = if ranks == 1 {
         Command::new(env!("CARGO_BIN_EXE_lhmm-mpi"))
     } else {
@@ -37,7 +42,7 @@ fn command(ranks: usize, out: &Path, extra: &[&str]) -> Command {
         c
     };
     c.current_dir(root())
-        .arg(CASE)
+        .arg(case)
         .arg("--out")
         .arg(out)
         .args(extra)
@@ -409,20 +414,17 @@ fn bad_checkpoints_are_refused_with_the_reason() {
 #[test]
 fn newtonian_film_restarts_bit_for_bit_on_more_macro_ranks() {
     // Every rank is a macro rank here: written by 2, continued by 3 slabs.
-    let case = root().join("cases/validation/tensile-newtonian.toml");
-    let case = case.to_str().unwrap();
+    let case = "cases/validation/tensile-newtonian.toml";
     let snaps = "tensile.snapshot_strains=[0.2, 0.4]";
     let go = |ranks: usize, out: &Path, extra: &[&str]| {
-        let o = Command::new("mpirun")
-            .current_dir(root())
-            .args(["-n", &ranks.to_string(), "--oversubscribe"])
-            .arg(env!("CARGO_BIN_EXE_lhmm-mpi"))
-            .args([case, "--out", out.to_str().unwrap(), "--set", snaps])
-            .args(extra)
-            .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-            .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-            .output()
-            .unwrap();
+        let o = command_for(
+            case,
+            ranks.max(2),
+            out,
+            &[&["--set", snaps], extra].concat(),
+        )
+        .output()
+        .unwrap();
         let log = String::from_utf8_lossy(&o.stderr).into_owned();
         assert!(o.status.success(), "{log}");
         log
