@@ -578,6 +578,16 @@ fn one(
         .map(|s| (s.stress / s.stress_estimate - 1.0).abs())
         .fold(0.0, f64::max);
     let last = res.samples.last().copied();
+    let points: Vec<crate::continuum::curve::Point> = res
+        .samples
+        .iter()
+        .map(|s| crate::continuum::curve::Point {
+            strain: s.strain,
+            stress: s.stress,
+            width_ratio: s.width_ratio,
+            broken_bond_fraction: s.broken_bond_fraction,
+        })
+        .collect();
     log::info!(
         "tensile: {} steps in {seconds:.1} s ({:.2} steps/s in the stepping loop); max \
          |area - 1| {area_error:.2e}, max |d/d0 L/L0 - 1| to strain 1 {necking_error:.3}, \
@@ -600,6 +610,7 @@ fn one(
         "resolution_limited_from_strain": res.resolution_limited_from,
         "density_range": res.density_range,
         "max_gradient_fallbacks": res.max_gradient_fallbacks,
+        "curve": crate::continuum::curve::CurveFigures::of(&points),
         "snapshots": w.snapshots,
         "checkpoints": w.checkpoints.summary(),
         "cost_particle_steps": res.steps as f64 * particles,
