@@ -1,6 +1,8 @@
 //! The figures users read off a stress–strain curve (`tensile.csv`): the peak, the failure
 //! and the narrowest width. Failure is detected from the curve itself: the first strain
-//! after the peak at which the stress has fallen to half the peak or below.
+//! after the peak at which the stress has fallen to half the peak or below. The row at
+//! strain 0 is left out: it is the walls' impulsive start against a fluid at rest, not a
+//! response of the material.
 
 /// One row of a tensile curve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,8 +38,10 @@ pub struct CurveFigures {
 }
 
 impl CurveFigures {
-    /// The figures of `points` (in strain order; at least one).
+    /// The figures of `points` (in strain order; at least one beyond strain 0).
     pub fn of(points: &[Point]) -> Option<Self> {
+        let start = points.iter().position(|p| p.strain > 0.0)?;
+        let points = &points[start..];
         let (k_peak, peak) = points
             .iter()
             .enumerate()
@@ -111,13 +115,14 @@ mod tests {
 
     #[test]
     fn peak_and_failure_from_the_curve() {
-        let f = CurveFigures::of(&curve(&[0.0, 2.0, 4.0, 3.0, 1.9, 0.5])).unwrap();
+        // The start-up spike at strain 0 is not the peak.
+        let f = CurveFigures::of(&curve(&[9.0, 2.0, 4.0, 3.0, 1.9, 0.5])).unwrap();
         assert_eq!(f.peak_stress, 4.0);
         assert!((f.strain_at_peak - 0.2).abs() < 1e-12);
         assert!((f.failure_strain.unwrap() - 0.4).abs() < 1e-12);
         assert!((f.min_width_ratio - 0.8).abs() < 1e-12);
         assert_eq!(f.broken_at_failure, 0.04);
-        assert!((f.plateau_ratio - 0.5).abs() < 1e-12);
+        assert!((f.plateau_ratio - 0.75).abs() < 1e-12);
         // Without a drop to half the peak there is no failure.
         let g = CurveFigures::of(&curve(&[0.0, 2.0, 4.0, 3.0, 2.5])).unwrap();
         assert_eq!(g.failure_strain, None);
