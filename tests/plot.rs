@@ -1,0 +1,750 @@
+//! `scripts/plot` (figures of runs): small run directories made by the real binary (a
+//! Newtonian tensile film to strain 0.3 with five field snapshots, two Oldroyd-B SAOS
+//! sweeps, the demo fluid with two replicas, a dumbbell shear start-up) and synthetic ones
+//! (a calibration sweep with its fit, tensile curves with a stress peak, a viscous decay and
+//! a NaN). Every expected PNG and PDF must exist and be of a real size, and `figures.json`
+//! must show that each figure plots the run's data: per series the number of points and the
+//! sums of the plotted x and y, compared against the same sums computed here from the CSV
+//! and HDF5 files, after the normalisation of `--normalise`. An empty directory must fail.
+//!
+//! Skipped with a message when `.venv/bin/python` cannot import matplotlib and numpy
+//! (`scripts/setup` makes the venv; CI runs it).
+
+use serde_json::Value;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Whether the project's .venv can plot; prints why not.
+fn plotting_available() -> bool {
+    static OK: OnceLock<bool> = OnceLock::new();
+    *OK.get_or_init(|| {
+        let python = root().join(".venv/bin/python");
+        let ok = Command::new(&python)
+            .args(["-c", "import matplotlib, numpy"])
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false);
+        if !ok {
+            eprintln!(
+                "skipped: {} cannot import matplotlib and numpy (run scripts/setup)",
+                python.display()
+            );
+        }
+        ok
+    })
+}
+
+/// A fresh temporary directory for `tag`.
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("plot-{}", std::process::id()))
+        .join(tag);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Run the binary (one rank) on `case` with `--set` overrides into `out`.
+fn run_case(case: &str, sets: &[&str], out: &Path) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_lhmm-mpi"));
+    cmd.arg(root().join(case)).arg("--out").arg(out);
+    for s in sets {
+        cmd.arg("--set").arg(s);
+    }
+    let o = cmd
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "lhmm-mpi {case} failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// `scripts/plot ARGS` (through its shebang, as a user runs it).
+fn plot(args: &[&str]) -> Output {
+    Command::new(root().join("scripts/plot"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("could not start scripts/plot")
+}
+
+/// `scripts/plot ARGS`, which must succeed; returns (stdout, stderr).
+fn plot_ok(args: &[&str]) -> (String, String) {
+    let o = plot(args);
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(
+        o.status.success(),
+        "scripts/plot {args:?} failed ({}):\n{out}\n{err}",
+        o.status
+    );
+    (out, err)
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A CSV file as columns by name.
+fn csv(path: &Path) -> HashMap<String, Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|h| h.trim().to_string())
+        .collect();
+    let mut cols: HashMap<String, Vec<f64>> =
+        header.iter().map(|h| (h.clone(), Vec::new())).collect();
+    for line in lines.filter(|l| !l.trim().is_empty()) {
+        for (h, v) in header.iter().zip(line.split(',')) {
+            cols.get_mut(h)
+                .unwrap()
+                .push(v.trim().parse().unwrap_or(f64::NAN));
+        }
+    }
+    cols
+}
+
+fn sum(v: &[f64]) -> f64 {
+    v.iter().sum()
+}
+
+fn max(v: &[f64]) -> f64 {
+    v.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+}
+
+fn scaled(v: &[f64], by: f64) -> Vec<f64> {
+    v.iter().map(|x| x / by).collect()
+}
+
+fn close(a: f64, b: f64, what: &str) {
+    let tol = 1e-9 * (1.0 + a.abs().max(b.abs()));
+    assert!((a - b).abs() <= tol, "{what}: plotted {a}, expected {b}");
+}
+
+/// The record of figure `name` in DIR/figures.json, after checking that its PNG and PDF
+/// exist, start as PNG/PDF files do and are of a real size, and are listed as its files.
+fn figure(dir: &Path, name: &str) -> Value {
+    let png = dir.join(format!("{name}.png"));
+    let pdf = dir.join(format!("{name}.pdf"));
+    for (p, min, magic) in [(&png, 10_000, &b"\x89PNG"[..]), (&pdf, 5_000, &b"%PDF"[..])] {
+        let bytes = std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        assert!(
+            bytes.len() > min,
+            "{}: {} bytes, expected more than {min}",
+            p.display(),
+            bytes.len()
+        );
+        assert!(
+            bytes.starts_with(magic),
+            "{}: not a {magic:?} file",
+            p.display()
+        );
+    }
+    let j: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("figures.json")).unwrap()).unwrap();
+    let f = j["figures"][name].clone();
+    assert!(f.is_object(), "figures.json has no figure {name}: {j}");
+    let files: Vec<&str> = f["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(files, [format!("{name}.png"), format!("{name}.pdf")]);
+    f
+}
+
+/// The series of figure record `f` for (run, quantity), in order.
+fn series<'a>(f: &'a Value, run: &str, quantity: &str) -> Vec<&'a Value> {
+    f["series"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["run"] == run && s["quantity"] == quantity)
+        .collect()
+}
+
+/// Check that figure `f` plots (x, y) for (run, quantity) as one series.
+fn check_series(f: &Value, run: &str, quantity: &str, x: &[f64], y: &[f64]) {
+    let ss = series(f, run, quantity);
+    assert_eq!(ss.len(), 1, "one series {run}/{quantity} expected in {f}");
+    let what = format!("{run} {quantity}");
+    assert_eq!(
+        ss[0]["n"].as_u64().unwrap() as usize,
+        y.len(),
+        "{what}: points"
+    );
+    close(
+        ss[0]["sum_x"].as_f64().unwrap(),
+        sum(x),
+        &format!("{what} sum x"),
+    );
+    close(
+        ss[0]["sum_y"].as_f64().unwrap(),
+        sum(y),
+        &format!("{what} sum y"),
+    );
+}
+
+fn run_labels(f: &Value) -> Vec<String> {
+    f["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["label"].as_str().unwrap().to_string())
+        .collect()
+}
+
+/// Fluid particles' pi_yy, the strain and the file of every field snapshot of `dir`.
+fn snapshots(dir: &Path) -> Vec<(String, f64, Vec<f64>)> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.starts_with("fields-") && n.ends_with(".h5"))
+        .collect();
+    names.sort();
+    names
+        .into_iter()
+        .map(|n| {
+            let f = hdf5::File::open(dir.join(&n)).unwrap();
+            let strain = f.attr("strain").unwrap().read_scalar::<f64>().unwrap();
+            let ps = f
+                .dataset("polymer_stress")
+                .unwrap()
+                .read_raw::<f64>()
+                .unwrap();
+            let kind = f.dataset("kind").unwrap().read_raw::<f64>().unwrap();
+            assert_eq!(ps.len(), 9 * kind.len());
+            let pyy = (0..kind.len())
+                .filter(|&i| kind[i] == 0.0)
+                .map(|i| ps[9 * i + 4])
+                .collect();
+            (n, strain, pyy)
+        })
+        .collect()
+}
+
+/// Write a tensile.csv with these (strain, stress, width) rows into a fresh directory.
+fn synthetic_tensile(tag: &str, rows: &[(f64, f64, f64)]) -> PathBuf {
+    let d = temp_dir(tag);
+    let mut t = String::from("time,strain,stress,width_ratio,broken_bond_fraction\n");
+    for (i, (e, s, w)) in rows.iter().enumerate() {
+        t += &format!("{},{e},{s},{w},0\n", i as f64 * 0.1);
+    }
+    std::fs::write(d.join("tensile.csv"), t).unwrap();
+    d
+}
+
+/// The run directories, made once for all tests.
+struct Runs {
+    tensile_a: PathBuf,
+    tensile_b: PathBuf,
+    saos_a: PathBuf,
+    saos_b: PathBuf,
+    fluid: PathBuf,
+    shear: PathBuf,
+    calibration: PathBuf,
+}
+
+/// The synthetic calibration sweep: G' = C K_s^a c_d^b (w/30)^0.3 (1 + small bumps).
+const FIT: (f64, f64, f64) = (0.2, 1.0, 1.4);
+const KS: [f64; 4] = [25.0, 50.0, 100.0, 200.0];
+const CD: [f64; 3] = [2.0, 3.0, 4.0];
+const OMEGA: [f64; 3] = [1.0, 10.0, 30.0];
+
+fn g_cal(k: f64, c: f64, w: f64) -> f64 {
+    let (cc, a, b) = FIT;
+    cc * k.powf(a) * c.powf(b) * (w / 30.0).powf(0.3) * (1.0 + 0.01 * ((k + c) % 3.0))
+}
+
+fn runs() -> &'static Runs {
+    static RUNS: OnceLock<Runs> = OnceLock::new();
+    RUNS.get_or_init(|| {
+        let tensile = "cases/validation/tensile-newtonian.toml";
+        let short = [
+            "tensile.final_strain=0.3",
+            "tensile.snapshot_strains=[0.05,0.1,0.15,0.2,0.25]",
+        ];
+        let tensile_a = temp_dir("tensile-a");
+        run_case(tensile, &short, &tensile_a);
+        let tensile_b = temp_dir("tensile-b");
+        run_case(tensile, &[short[0], short[1], "tensile.eta_p=0.5"], &tensile_b);
+        let saos = "cases/micro/saos-oldroyd-b.toml";
+        let saos_a = temp_dir("saos-a");
+        run_case(saos, &[], &saos_a);
+        let saos_b = temp_dir("saos-b");
+        run_case(saos, &["micro.oldroyd_b.lambda=0.3"], &saos_b);
+        let fluid = temp_dir("fluid");
+        run_case("cases/demo.toml", &["time.t_end=2"], &fluid);
+        let shear = temp_dir("shear");
+        run_case(
+            "cases/micro/shear-dumbbell.toml",
+            &["time.t_end=3", "time.t_average_from=1"],
+            &shear,
+        );
+        let calibration = temp_dir("calibration");
+        let mut t = String::from("k_s,c_d,omega,g_storage,g_loss,g_storage_err,g_loss_err\n");
+        for k in KS {
+            for c in CD {
+                for w in OMEGA {
+                    let g = g_cal(k, c, w);
+                    t += &format!("{k},{c},{w},{g},{},{},{}\n", 0.1 * g, 0.02 * g, 0.002 * g);
+                }
+            }
+        }
+        std::fs::write(calibration.join("calibration.csv"), t).unwrap();
+        let (cc, a, b) = FIT;
+        std::fs::write(
+            calibration.join("calibration.json"),
+            format!(
+                r#"{{"fit": {{"C": {cc}, "a": {a}, "b": {b}}}, "chosen": {{"k_s": 80.0, "c_d": 3}}}}"#
+            ),
+        )
+        .unwrap();
+        Runs {
+            tensile_a,
+            tensile_b,
+            saos_a,
+            saos_b,
+            fluid,
+            shear,
+            calibration,
+        }
+    })
+}
+
+#[test]
+fn a_tensile_run_gets_stress_strain_width_and_stress_field_figures() {
+    if !plotting_available() {
+        return;
+    }
+    let r = runs();
+    let (out, _) = plot_ok(&[s(&r.tensile_a)]);
+    for name in ["stress-strain", "width", "stress-fields"] {
+        for ext in ["png", "pdf"] {
+            let p = r.tensile_a.join(format!("{name}.{ext}"));
+            assert!(
+                out.lines().any(|l| Path::new(l) == p),
+                "{} not printed:\n{out}",
+                p.display()
+            );
+        }
+    }
+    for absent in ["thermo", "stress", "moduli"] {
+        assert!(!r.tensile_a.join(format!("{absent}.png")).exists());
+    }
+    let t = csv(&r.tensile_a.join("tensile.csv"));
+    let f = figure(&r.tensile_a, "stress-strain");
+    assert_eq!(run_labels(&f), ["tensile-a"]);
+    assert_eq!(f["non_finite"], 0);
+    check_series(&f, "tensile-a", "stress", &t["strain"], &t["stress"]);
+    let f = figure(&r.tensile_a, "width");
+    check_series(
+        &f,
+        "tensile-a",
+        "width_ratio",
+        &t["strain"],
+        &t["width_ratio"],
+    );
+
+    // Five snapshots at 0.05..0.25: all five, in order, pi_yy by the run's own maximum.
+    let snaps = snapshots(&r.tensile_a);
+    assert_eq!(snaps.len(), 5);
+    let top = max(&snaps.iter().flat_map(|s| s.2.clone()).collect::<Vec<_>>());
+    assert!(top > 0.0);
+    let f = figure(&r.tensile_a, "stress-fields");
+    let ss = series(&f, "tensile-a", "pi_yy");
+    assert_eq!(ss.len(), 5);
+    for (s, (file, strain, pyy)) in ss.iter().zip(&snaps) {
+        assert_eq!(s["file"], file.as_str());
+        close(s["strain"].as_f64().unwrap(), *strain, "snapshot strain");
+        assert_eq!(s["n"].as_u64().unwrap() as usize, pyy.len());
+        close(
+            s["sum_y"].as_f64().unwrap(),
+            sum(pyy) / top,
+            &format!("{file} pi_yy"),
+        );
+    }
+    close(
+        f["scales"]["pi_yy"]["tensile-a"].as_f64().unwrap(),
+        top,
+        "pi_yy scale",
+    );
+}
+
+#[test]
+fn a_saos_run_gets_the_moduli_figure() {
+    if !plotting_available() {
+        return;
+    }
+    let r = runs();
+    plot_ok(&[s(&r.saos_a)]);
+    let t = csv(&r.saos_a.join("saos.csv"));
+    assert_eq!(t["omega"].len(), 7);
+    let f = figure(&r.saos_a, "moduli");
+    assert_eq!(f["normalise"], Value::Null);
+    check_series(&f, "saos-a", "g_storage", &t["omega"], &t["g_storage"]);
+    check_series(&f, "saos-a", "g_loss", &t["omega"], &t["g_loss"]);
+    assert_eq!(f["n_points"], 14);
+}
+
+#[test]
+fn a_fluid_run_gets_thermo_and_a_shear_run_the_stress_figure() {
+    if !plotting_available() {
+        return;
+    }
+    let r = runs();
+    // The demo fluid: thermo.csv and thermo-r1.csv (two replicas), no stress.csv.
+    plot_ok(&[s(&r.fluid)]);
+    let f = figure(&r.fluid, "thermo");
+    for file in ["thermo.csv", "thermo-r1.csv"] {
+        let t = csv(&r.fluid.join(file));
+        let ss: Vec<_> = series(&f, "fluid", "kinetic_temperature")
+            .into_iter()
+            .filter(|s| s["file"] == file)
+            .collect();
+        assert_eq!(ss.len(), 1, "{file}");
+        assert_eq!(ss[0]["n"].as_u64().unwrap() as usize, t["time"].len());
+        close(ss[0]["sum_x"].as_f64().unwrap(), sum(&t["time"]), file);
+        close(
+            ss[0]["sum_y"].as_f64().unwrap(),
+            sum(&t["kinetic_temperature"]),
+            file,
+        );
+    }
+    assert!(!r.fluid.join("stress.png").exists());
+
+    plot_ok(&[s(&r.shear)]);
+    let t = csv(&r.shear.join("stress.csv"));
+    let f = figure(&r.shear, "stress");
+    for q in ["sxx", "syy", "sxy"] {
+        check_series(&f, "shear", q, &t["time"], &t[q]);
+    }
+    assert_eq!(f["series"].as_array().unwrap().len(), 3);
+}
+
+#[test]
+fn a_calibration_run_gets_g_against_k_s_and_c_d_with_its_fit() {
+    if !plotting_available() {
+        return;
+    }
+    let r = runs();
+    let (out, _) = plot_ok(&[s(&r.calibration)]);
+    assert!(out.contains("calibration-ks.png") && out.contains("calibration-cd.pdf"));
+    let top = |k: f64, c: f64| g_cal(k, c, 30.0);
+    let f = figure(&r.calibration, "calibration-ks");
+    for c in CD {
+        let ss: Vec<_> = series(&f, "calibration", "g_storage")
+            .into_iter()
+            .filter(|s| s["c_d"].as_f64() == Some(c))
+            .collect();
+        assert_eq!(ss.len(), 1, "one line for c_d = {c}");
+        assert_eq!(ss[0]["n"], 4);
+        close(ss[0]["sum_x"].as_f64().unwrap(), sum(&KS), "sum K_s");
+        let y: Vec<f64> = KS.iter().map(|&k| top(k, c)).collect();
+        close(
+            ss[0]["sum_y"].as_f64().unwrap(),
+            sum(&y),
+            &format!("G' at c_d {c}"),
+        );
+    }
+    let fit = &f["calibration"]["calibration"];
+    assert_eq!(fit["omega_top"], 30.0);
+    assert_eq!(fit["fit"]["b"], FIT.2);
+    assert_eq!(fit["chosen"]["k_s"], 80.0);
+    let f = figure(&r.calibration, "calibration-cd");
+    for k in KS {
+        let ss: Vec<_> = series(&f, "calibration", "g_storage")
+            .into_iter()
+            .filter(|s| s["k_s"].as_f64() == Some(k))
+            .collect();
+        assert_eq!(ss.len(), 1, "one line for K_s = {k}");
+        let y: Vec<f64> = CD.iter().map(|&c| top(k, c)).collect();
+        close(ss[0]["sum_x"].as_f64().unwrap(), sum(&CD), "sum c_d");
+        close(
+            ss[0]["sum_y"].as_f64().unwrap(),
+            sum(&y),
+            &format!("G' at K_s {k}"),
+        );
+    }
+}
+
+#[test]
+fn several_saos_runs_and_measured_curves_normalised_by_a_reference() {
+    if !plotting_available() {
+        return;
+    }
+    let r = runs();
+    let out = temp_dir("combined-moduli");
+    // Measured curves in other units (Pa, rad/s): normalised by the measured AD1.
+    let m1 = out.join("ad1-measured.csv");
+    let m2 = out.join("ad2-measured.csv");
+    std::fs::write(
+        &m1,
+        "omega,g_storage,g_loss\n1,1000,3000\n10,5000,4000\n100,8000,2000\n",
+    )
+    .unwrap();
+    std::fs::write(
+        &m2,
+        "omega,g_storage,g_loss\n1,500,1000\n10,2000,3000\n100,4000,2500\n",
+    )
+    .unwrap();
+    let m1a = format!("AD1={}", s(&m1));
+    let m2a = format!("AD2={}", s(&m2));
+    plot_ok(&[
+        s(&r.saos_a),
+        s(&r.saos_b),
+        "--labels",
+        "AD1,AD2",
+        "--normalise",
+        "AD1",
+        "--measured",
+        &m1a,
+        "--measured",
+        &m2a,
+        "--out",
+        s(&out),
+    ]);
+    let a = csv(&r.saos_a.join("saos.csv"));
+    let b = csv(&r.saos_b.join("saos.csv"));
+    let (g0, w0) = (max(&a["g_storage"]), max(&a["omega"]));
+    let f = figure(&out, "moduli");
+    assert_eq!(run_labels(&f), ["AD1", "AD2"]);
+    assert_eq!(f["normalise"], "AD1");
+    close(f["scales"]["g"].as_f64().unwrap(), g0, "G scale");
+    for (label, t) in [("AD1", &a), ("AD2", &b)] {
+        for q in ["g_storage", "g_loss"] {
+            check_series(&f, label, q, &scaled(&t["omega"], w0), &scaled(&t[q], g0));
+        }
+    }
+    for (label, m) in [("AD1", &m1), ("AD2", &m2)] {
+        let t = csv(m);
+        let w = scaled(&t["omega"], 100.0);
+        check_series(
+            &f,
+            &format!("measured {label}"),
+            "g_storage",
+            &w,
+            &scaled(&t["g_storage"], 8000.0),
+        );
+        check_series(
+            &f,
+            &format!("measured {label}"),
+            "g_loss",
+            &w,
+            &scaled(&t["g_loss"], 8000.0),
+        );
+    }
+    // Several runs need --out; the reference must be one of the labels.
+    let o = plot(&[s(&r.saos_a), s(&r.saos_b)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--out"));
+    let o = plot(&[
+        s(&r.saos_a),
+        s(&r.saos_b),
+        "--out",
+        s(&out),
+        "--normalise",
+        "AD9",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("AD9"));
+}
+
+#[test]
+fn several_tensile_runs_normalised_by_a_reference() {
+    if !plotting_available() {
+        return;
+    }
+    let r = runs();
+    let a = csv(&r.tensile_a.join("tensile.csv"));
+    let b = csv(&r.tensile_b.join("tensile.csv"));
+
+    // A reference with a stress peak: strain by its strain at the peak (0.4), stress by
+    // the peak (2.5); width ratios unscaled.
+    let peak = synthetic_tensile(
+        "ref-peak",
+        &[
+            (0.0, 0.0, 1.0),
+            (0.2, 1.5, 0.9),
+            (0.4, 2.5, 0.8),
+            (0.6, 2.0, 0.7),
+            (0.8, 0.5, 0.6),
+        ],
+    );
+    let out = temp_dir("combined-tensile");
+    plot_ok(&[
+        s(&peak),
+        s(&r.tensile_a),
+        s(&r.tensile_b),
+        "--labels",
+        "REF,A,B",
+        "--normalise",
+        "REF",
+        "--figure",
+        "stress-strain,width",
+        "--out",
+        s(&out),
+    ]);
+    let f = figure(&out, "stress-strain");
+    assert_eq!(run_labels(&f), ["REF", "A", "B"]);
+    assert_eq!(f["scales"]["strain"], 0.4);
+    assert_eq!(f["scales"]["stress"], 2.5);
+    assert_eq!(f["scales"]["strain_star"], "peak");
+    for (label, t) in [("A", &a), ("B", &b)] {
+        check_series(
+            &f,
+            label,
+            "stress",
+            &scaled(&t["strain"], 0.4),
+            &scaled(&t["stress"], 2.5),
+        );
+    }
+    let f = figure(&out, "width");
+    check_series(
+        &f,
+        "B",
+        "width_ratio",
+        &scaled(&b["strain"], 0.4),
+        &b["width_ratio"],
+    );
+    assert!(!out.join("stress-fields.png").exists(), "not asked for");
+
+    // The same reference cannot normalise the stress fields (it has none): refused.
+    let o = plot(&[
+        s(&peak),
+        s(&r.tensile_a),
+        "--normalise",
+        "ref-peak",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("fields"),
+        "{o:?}"
+    );
+
+    // A viscous reference whose stress peaks at its first sample: eps* = its largest strain.
+    let viscous = synthetic_tensile(
+        "ref-viscous",
+        &[(0.0, 3.0, 1.0), (0.5, 2.0, 0.8), (1.0, 1.0, 0.6)],
+    );
+    let out2 = temp_dir("combined-viscous");
+    let (_, err) = plot_ok(&[
+        s(&viscous),
+        s(&r.tensile_a),
+        "--normalise",
+        "ref-viscous",
+        "--figure",
+        "stress-strain",
+        "--out",
+        s(&out2),
+    ]);
+    assert!(err.contains("first sample"), "{err}");
+    let f = figure(&out2, "stress-strain");
+    assert_eq!(f["scales"]["strain"], 1.0);
+    assert_eq!(f["scales"]["stress"], 3.0);
+    check_series(
+        &f,
+        "tensile-a",
+        "stress",
+        &a["strain"],
+        &scaled(&a["stress"], 3.0),
+    );
+
+    // Two real films: stress-fields rows per run, colours by A's maximum pi_yy.
+    let out3 = temp_dir("combined-fields");
+    plot_ok(&[
+        s(&r.tensile_a),
+        s(&r.tensile_b),
+        "--normalise",
+        "tensile-a",
+        "--out",
+        s(&out3),
+    ]);
+    let sa = snapshots(&r.tensile_a);
+    let sb = snapshots(&r.tensile_b);
+    let top = max(&sa.iter().flat_map(|s| s.2.clone()).collect::<Vec<_>>());
+    let f = figure(&out3, "stress-fields");
+    assert_eq!(run_labels(&f), ["tensile-a", "tensile-b"]);
+    let ss = series(&f, "tensile-b", "pi_yy");
+    assert_eq!(ss.len(), 5);
+    for (s, (file, _, pyy)) in ss.iter().zip(&sb) {
+        assert_eq!(s["file"], file.as_str());
+        close(
+            s["sum_y"].as_f64().unwrap(),
+            sum(pyy) / top,
+            &format!("B {file}"),
+        );
+    }
+    let f = figure(&out3, "stress-strain");
+    let i = (0..a["stress"].len())
+        .max_by(|&i, &j| a["stress"][i].total_cmp(&a["stress"][j]))
+        .unwrap();
+    let (e_star, s_max) = (a["strain"][i], a["stress"][i]);
+    check_series(
+        &f,
+        "tensile-b",
+        "stress",
+        &scaled(&b["strain"], e_star),
+        &scaled(&b["stress"], s_max),
+    );
+    figure(&out3, "width");
+}
+
+#[test]
+fn a_nan_is_reported_and_left_out() {
+    if !plotting_available() {
+        return;
+    }
+    let d = synthetic_tensile(
+        "nan",
+        &[
+            (0.0, 1.0, 1.0),
+            (0.1, 2.0, 0.9),
+            (0.2, f64::NAN, 0.8),
+            (0.3, 1.5, 0.7),
+        ],
+    );
+    let (_, err) = plot_ok(&[s(&d)]);
+    assert!(
+        err.contains("non-finite") && err.contains("stress (line 4)"),
+        "{err}"
+    );
+    let f = figure(&d, "stress-strain");
+    assert_eq!(f["non_finite"], 1);
+    check_series(&f, "nan", "stress", &[0.0, 0.1, 0.3], &[1.0, 2.0, 1.5]);
+    let f = figure(&d, "width");
+    assert_eq!(f["non_finite"], 0);
+    assert_eq!(f["n_points"], 4);
+}
+
+#[test]
+fn a_directory_without_outputs_is_an_error() {
+    if !plotting_available() {
+        return;
+    }
+    let d = temp_dir("empty");
+    let o = plot(&[s(&d)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no output scripts/plot can draw"), "{err}");
+    assert!(!d.join("figures.json").exists());
+    let o = plot(&[s(&d.join("missing"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no such directory"));
+}
