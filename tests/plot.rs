@@ -747,4 +747,14 @@ fn a_directory_without_outputs_is_an_error() {
     let o = plot(&[s(&d.join("missing"))]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no such directory"));
+    // A header without data rows (a run stopped before its first sample) is no figure.
+    std::fs::write(d.join("saos.csv"), "omega,g_storage,g_loss\n").unwrap();
+    let o = plot(&[s(&d)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("no data") && err.contains("nothing to plot"),
+        "{err}"
+    );
+    assert!(!d.join("moduli.png").exists());
 }
