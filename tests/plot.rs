@@ -586,6 +586,12 @@ fn several_tensile_runs_normalised_by_a_reference() {
         ],
     );
     let out = temp_dir("combined-tensile");
+    // Measured curves in their own units: by the measured REF's peak (10 at strain 2).
+    let m_ref = out.join("ref-measured.csv");
+    let m_a = out.join("a-measured.csv");
+    std::fs::write(&m_ref, "strain,stress\n0,0\n1,5\n2,10\n3,4\n").unwrap();
+    std::fs::write(&m_a, "strain,stress\n0,0\n1,8\n2,6\n").unwrap();
+    let (m_ref_arg, m_a_arg) = (format!("REF={}", s(&m_ref)), format!("A={}", s(&m_a)));
     plot_ok(&[
         s(&peak),
         s(&r.tensile_a),
@@ -596,6 +602,10 @@ fn several_tensile_runs_normalised_by_a_reference() {
         "REF",
         "--figure",
         "stress-strain,width",
+        "--measured",
+        &m_ref_arg,
+        "--measured",
+        &m_a_arg,
         "--out",
         s(&out),
     ]);
@@ -613,7 +623,25 @@ fn several_tensile_runs_normalised_by_a_reference() {
             &scaled(&t["stress"], 2.5),
         );
     }
+    check_series(
+        &f,
+        "measured REF",
+        "stress",
+        &[0.0, 0.5, 1.0, 1.5],
+        &[0.0, 0.5, 1.0, 0.4],
+    );
+    check_series(
+        &f,
+        "measured A",
+        "stress",
+        &[0.0, 0.5, 1.0],
+        &[0.0, 0.8, 0.6],
+    );
     let f = figure(&out, "width");
+    assert!(
+        series(&f, "measured A", "width_ratio").is_empty(),
+        "no measured width given"
+    );
     check_series(
         &f,
         "B",
