@@ -666,10 +666,17 @@ fn several_tensile_runs_normalised_by_a_reference() {
         "{o:?}"
     );
 
-    // A viscous reference whose stress peaks at its first sample: eps* = its largest strain.
+    // A viscous reference whose stress peaks at its first sample after the start (the
+    // start-up row at strain 0, 5.0 here, is no material response and left out of the
+    // scales): eps* = its largest strain, the stress scale that first sample's 3.0.
     let viscous = synthetic_tensile(
         "ref-viscous",
-        &[(0.0, 3.0, 1.0), (0.5, 2.0, 0.8), (1.0, 1.0, 0.6)],
+        &[
+            (0.0, 5.0, 1.0),
+            (0.25, 3.0, 0.9),
+            (0.5, 2.0, 0.8),
+            (1.0, 1.0, 0.6),
+        ],
     );
     let out2 = temp_dir("combined-viscous");
     let (_, err) = plot_ok(&[
@@ -720,10 +727,21 @@ fn several_tensile_runs_normalised_by_a_reference() {
         );
     }
     let f = figure(&out3, "stress-strain");
-    let i = (0..a["stress"].len())
-        .max_by(|&i, &j| a["stress"][i].total_cmp(&a["stress"][j]))
+    // The reference's scales from its rows beyond strain 0; a peak at the first of them
+    // (the viscous start-up) makes eps* its largest strain.
+    let rows: Vec<usize> = (0..a["stress"].len())
+        .filter(|&i| a["strain"][i] > 0.0)
+        .collect();
+    let i = *rows
+        .iter()
+        .max_by(|&&i, &&j| a["stress"][i].total_cmp(&a["stress"][j]))
         .unwrap();
-    let (e_star, s_max) = (a["strain"][i], a["stress"][i]);
+    let s_max = a["stress"][i];
+    let e_star = if i == rows[0] {
+        max(&a["strain"])
+    } else {
+        a["strain"][i]
+    };
     check_series(
         &f,
         "tensile-b",
