@@ -131,6 +131,7 @@ fn full_case() -> Case {
             nx: 12,
             h_factor: 3.0,
             pull_speed: 0.2,
+            start: StartKind::Extension,
             eta_p: 0.5,
             wall_layers: 4,
             remedy: RemedyKind::ArtificialStress,

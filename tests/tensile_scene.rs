@@ -43,7 +43,7 @@ fn tensile_scene_writes_the_curve_snapshots_and_summary() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next(),
-        Some("time,strain,stress,width_ratio,broken_bond_fraction")
+        Some("time,strain,stress,width_ratio,broken_bond_fraction,stress_mean")
     );
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
@@ -92,4 +92,45 @@ fn tensile_scene_stops_cleanly_when_the_film_clumps() {
     );
     let csv = std::fs::read_to_string(out.join("tensile.csv")).unwrap();
     assert!(csv.lines().count() > 2 && !csv.to_lowercase().contains("nan"));
+}
+
+/// (strain, stress_mean) of `tensile.csv` and the planar-extension estimate of
+/// `tensile-diagnostics.csv`, row by row.
+fn mean_and_estimate(out: &Path) -> Vec<(f64, f64, f64)> {
+    let read = |f: &str| std::fs::read_to_string(out.join(f)).unwrap();
+    let (t, d) = (read("tensile.csv"), read("tensile-diagnostics.csv"));
+    t.lines()
+        .skip(1)
+        .zip(d.lines().skip(1))
+        .map(|(a, b)| {
+            let a: Vec<f64> = a.split(',').map(|x| x.parse().unwrap()).collect();
+            let b: Vec<f64> = b.split(',').map(|x| x.parse().unwrap()).collect();
+            (a[1], a[5], b[2])
+        })
+        .collect()
+}
+
+#[test]
+fn a_film_started_in_extension_has_no_start_up_transient() {
+    // Started at rest the walls pull impulsively: at strain 0.01 the load-cell stress is
+    // more than 1.5 x the Newtonian 4 eta (V/L)(d/d0). Started in the extension the walls
+    // impose, it is within 5% of it from the first sample on.
+    let sets = ["tensile.final_strain=0.2", "tensile.sample_strain=0.01"];
+    let worst = |start: &str| {
+        let mut s = sets.to_vec();
+        let arg = format!("tensile.start={start}");
+        s.push(&arg);
+        let (o, out) = run(&s, start);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let rows = mean_and_estimate(&out);
+        assert_eq!(rows.len(), 21, "samples at strain 0, 0.01, ..., 0.2");
+        rows.iter()
+            .filter(|r| r.0 > 0.005)
+            .map(|r| (r.1 / r.2 - 1.0).abs())
+            .fold(0.0, f64::max)
+    };
+    let (rest, extension) = (worst("rest"), worst("extension"));
+    eprintln!("largest |stress_mean / estimate - 1|: rest {rest:.3}, extension {extension:.3}");
+    assert!(rest > 0.5, "the impulsive start: {rest}");
+    assert!(extension < 0.05, "started in extension: {extension}");
 }

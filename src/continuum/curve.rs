@@ -9,7 +9,7 @@
 pub struct Point {
     /// Engineering strain.
     pub strain: f64,
-    /// Tensile stress [pressure].
+    /// Tensile stress (the average over the sample interval where known) [pressure].
     pub stress: f64,
     /// Width at mid-height over the initial width.
     pub width_ratio: f64,
@@ -67,14 +67,16 @@ impl CurveFigures {
         })
     }
 
-    /// The points of a `tensile.csv` text (columns found by name).
+    /// The points of a `tensile.csv` text (columns found by name; the stress is
+    /// `stress_mean`, the load-cell average over each sample interval, where the table has
+    /// it).
     pub fn parse_csv(text: &str) -> Option<Vec<Point>> {
         let mut lines = text.lines();
         let header: Vec<&str> = lines.next()?.split(',').collect();
         let col = |name: &str| header.iter().position(|h| h.trim() == name);
         let (s, t, w, b) = (
             col("strain")?,
-            col("stress")?,
+            col("stress_mean").or_else(|| col("stress"))?,
             col("width_ratio")?,
             col("broken_bond_fraction")?,
         );

@@ -132,6 +132,10 @@ pub struct TensileParams {
     pub density_range: [f64; 2],
     /// Log progress at most every this many wall-clock seconds.
     pub progress_seconds: f64,
+    /// Start the fluid in the homogeneous extension the walls impose (v_y = V y/L0, the
+    /// cross-section contracting at constant volume) instead of at rest: no impulsive
+    /// start-up against a fluid at rest.
+    pub start_in_extension: bool,
 }
 
 impl Default for TensileParams {
@@ -162,6 +166,7 @@ impl Default for TensileParams {
             min_distance: 0.3,
             density_range: [0.5, 2.0],
             progress_seconds: 10.0,
+            start_in_extension: false,
         }
     }
 }
@@ -173,6 +178,9 @@ pub struct Sample {
     pub time: f64,
     /// Engineering strain (L - L0)/L0.
     pub strain: f64,
+    /// Tensile stress averaged over the time since the previous sample (a load cell's
+    /// reading; at the first sample, the instantaneous stress) [pressure].
+    pub stress_mean: f64,
     /// Force of the material on the top wall per unit initial width (2D) [pressure].
     pub stress: f64,
     /// Width at mid-height over the initial width, d/d0 (volume in the mid-height window, see the module).
@@ -294,6 +302,10 @@ pub struct Progress {
     pub done_until: Option<f64>,
     /// Wall-clock seconds of the stepping loop on this rank (over all restarts) [s].
     pub stepping_seconds: f64,
+    /// Integral of the tensile stress over time since the last sample [pressure time].
+    pub stress_integral: f64,
+    /// Time of the last sample.
+    pub last_sample_time: Option<f64>,
 }
 
 /// An observer that ignores everything.
@@ -371,7 +383,7 @@ pub fn build<const D: usize>(p: &TensileParams, comm: Comm) -> Result<Film<D>> {
         for (k, row) in rows.iter_mut().enumerate() {
             x[1] = (k as f64 + 0.5) * dy;
             row.push(particles.fluid.len() as u32);
-            particles.fluid.push((x, Vector::<D>::zeros(), m));
+            particles.fluid.push((x, initial_velocity(p, &x), m));
         }
         particles.push_wall_layers(x, nw, dy, p.length, m);
     }
@@ -525,6 +537,7 @@ impl<const D: usize> Film<D> {
             time: s.time,
             strain: self.strain(),
             stress: -s.wall_force[1][1] / section(p.width),
+            stress_mean: -s.wall_force[1][1] / section(p.width),
             width_ratio,
             broken_bond_fraction: 0.0,
             stress_estimate: self.estimate(width_ratio),
@@ -582,6 +595,11 @@ impl<const D: usize> Film<D> {
         format!("t = {:.6}, strain {:.4}", self.system.time, self.strain())
     }
 
+    /// The tensile stress on the pulled wall at the last evaluation [pressure].
+    pub fn stress(&self) -> f64 {
+        -self.system.wall_force[1][1] / self.params.width.powi(D as i32 - 1)
+    }
+
     /// Check for clumping at the current state.
     pub fn check(&self) -> Result<ClumpStats> {
         self.guard.check(&self.system, &self.when(), &self.advice())
@@ -628,6 +646,24 @@ impl<const D: usize> PolymerSource<D> for NewtonianPolymer {
         film.update_polymer_stress();
         Ok(())
     }
+}
+
+/// The velocity a fluid particle at `x` starts with: at rest, or in the homogeneous
+/// extension rate V/L0 along y that conserves volume, the D - 1 other axes contracting about
+/// the film's centre line.
+fn initial_velocity<const D: usize>(p: &TensileParams, x: &Vector<D>) -> Vector<D> {
+    let mut v = Vector::<D>::zeros();
+    if p.start_in_extension {
+        let rate = p.pull_speed / p.length;
+        for k in 0..D {
+            v[k] = if k == 1 {
+                rate * x[1]
+            } else {
+                -rate / (D as f64 - 1.0) * (x[k] - 0.5 * p.width)
+            };
+        }
+    }
+    v
 }
 
 /// Number of fluid particles of the film of `p` in D dimensions (global ids 0..count).
@@ -751,6 +787,8 @@ pub fn run_film_from<const D: usize>(
                 clump,
                 done_until: None,
                 stepping_seconds: 0.0,
+                stress_integral: 0.0,
+                last_sample_time: None,
             }
         }
     };
@@ -794,6 +832,7 @@ pub fn run_film_from<const D: usize>(
             }
             pr.steps += 1;
             pr.dt_range = [pr.dt_range[0].min(dt), pr.dt_range[1].max(dt)];
+            pr.stress_integral += dt * film.stress();
             if film.system.time >= source.next_update(film) {
                 source.update(film)?;
             }
@@ -845,6 +884,11 @@ pub fn run_film_from<const D: usize>(
             pr.resolution_limited_from = Some(s.strain);
         }
         if sample {
+            if let Some(t0) = pr.last_sample_time.filter(|&t0| s.time > t0) {
+                s.stress_mean = pr.stress_integral / (s.time - t0);
+            }
+            pr.stress_integral = 0.0;
+            pr.last_sample_time = Some(s.time);
             observer.sample(film, &s)?;
             pr.samples.push(s);
         }

@@ -213,6 +213,16 @@ pub struct CouplingSpec {
     pub fail_time: f64,
 }
 
+/// How the tensile film starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartKind {
+    /// At rest: the walls start impulsively.
+    Rest,
+    /// In the homogeneous extension the walls impose.
+    Extension,
+}
+
 /// Tensile-instability remedies of the macroscale SPH.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -245,6 +255,10 @@ pub struct TensileSpec {
     pub h_factor: f64,
     /// Pull speed V of the top wall along +y [length/time].
     pub pull_speed: f64,
+    /// How the fluid starts: `rest` (the walls start impulsively) or `extension` (in the
+    /// homogeneous extension V/L0 at constant volume, no start-up transient).
+    #[serde(default = "default_start")]
+    pub start: StartKind,
     /// Constant polymer viscosity eta_p, polymer stress eta_p (L + L^T) from the corrected
     /// velocity gradient [viscosity]; 0: no polymer stress.
     #[serde(default)]
@@ -686,6 +700,10 @@ fn default_tensile_nx() -> usize {
 fn default_h_factor() -> f64 {
     3.0
 }
+fn default_start() -> StartKind {
+    StartKind::Rest
+}
+
 fn default_remedy() -> RemedyKind {
     RemedyKind::Shifting
 }

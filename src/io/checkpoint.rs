@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 /// The `format` attribute of every checkpoint.
 pub const FORMAT: &str = "lhmm-mpi checkpoint";
 /// The layout version this build writes and reads.
-pub const VERSION: u64 = 1;
+pub const VERSION: u64 = 2;
 
 /// Case keys (dotted prefixes) that do not change the physics of a run, so a restart may
 /// change them: outputs, checkpoints, the rank layout and how long the run goes on.

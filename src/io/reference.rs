@@ -193,6 +193,8 @@ pub const SECTIONS: &[SectionDoc] = &[
 pub const SCENES: &[&str] = &["equilibrium", "shear", "saos", "form", "channel", "tensile"];
 /// Remedies accepted by `tensile.remedy`.
 pub const REMEDIES: &[&str] = &["none", "artificial_stress", "shifting"];
+/// Starts accepted by `tensile.start`.
+pub const STARTS: &[&str] = &["rest", "extension"];
 /// Field snapshot formats accepted by `output.fields`.
 pub const FIELD_FORMATS: &[&str] = &["xdmf", "vtk", "both"];
 /// Kernel names accepted by `sdpd.kernel`.
@@ -835,6 +837,14 @@ pub const KEYS: &[KeyDoc] = &[
         Some("0"),
         "0, or layers x dy >= h",
         "Lattice layers per wall; 0: one kernel radius (ceil(h / dy)).",
+    ),
+    key(
+        "tensile.start",
+        Choice(STARTS),
+        Some("\"rest\""),
+        "`rest`, `extension`",
+        "How the fluid starts: `rest` (the walls start impulsively) or `extension` (in the \
+         homogeneous extension V/L0 at constant volume, no start-up transient).",
     ),
     key(
         "tensile.remedy",

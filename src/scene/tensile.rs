@@ -1,6 +1,7 @@
 //! Scene `tensile`: the Newtonian (or constant-polymer-viscosity) film of
 //! [`crate::continuum::tensile`] pulled between two walls. Writes `tensile.csv` with exactly
-//! the contract columns `time,strain,stress,width_ratio,broken_bond_fraction`, the
+//! the contract columns `time,strain,stress,width_ratio,broken_bond_fraction` (+ `stress_mean`,
+//! the stress averaged over each sample interval), the
 //! diagnostics `tensile-diagnostics.csv` (area, middle-slice stretch, planar-extension
 //! estimate, closest pair, density range), field snapshots at the requested strains
 //! (`output.fields`: `fields-NNNN.h5` with the ParaView index `fields.xdmf`, see
@@ -73,6 +74,7 @@ pub fn params(case: &Case) -> Result<TensileParams> {
         min_distance: t.min_distance,
         density_range: [t.density_min, t.density_max],
         progress_seconds: case.output.progress_seconds,
+        start_in_extension: t.start == crate::io::case::StartKind::Extension,
     })
 }
 
@@ -274,6 +276,7 @@ impl Files {
             s.stress,
             s.width_ratio,
             s.broken_bond_fraction,
+            s.stress_mean,
         ])?;
         self.diag.row(&[
             s.time,
@@ -511,6 +514,7 @@ fn one(
                     "stress",
                     "width_ratio",
                     "broken_bond_fraction",
+                    "stress_mean",
                 ],
             )?,
             diag: Csv::create(
@@ -583,7 +587,7 @@ fn one(
         .iter()
         .map(|s| crate::continuum::curve::Point {
             strain: s.strain,
-            stress: s.stress,
+            stress: s.stress_mean,
             width_ratio: s.width_ratio,
             broken_bond_fraction: s.broken_bond_fraction,
         })
