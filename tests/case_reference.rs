@@ -98,6 +98,14 @@ fn full_case() -> Case {
             spans_per_cycle: 20,
             amplitudes: Some(vec![0.01, 0.1]),
         }),
+        calibrate: Some(CalibrateSpec {
+            measured: "measured.csv".to_string(),
+            k_s: vec![25.0, 50.0],
+            c_d: vec![2, 3],
+            g_scale: 0.5,
+            omega_scale: Some(0.1),
+            tensile_case: Some("tensile.toml".to_string()),
+        }),
         channel: Some(ChannelSpec {
             height: 2.0,
             ny: 12,
@@ -241,6 +249,7 @@ fn reference_defaults_are_the_serde_defaults() {
                    [micro.dumbbell]\neta_p = 1.0\nlambda = 1.0\n\
                    [micro.network]\nphi_gel = 0.5\nc_d = 4\nk_s = 10.0\nr_c = 1.5\n\
                    [saos]\n\
+                   [calibrate]\nmeasured = \"m.csv\"\nk_s = [1.0, 2.0]\nc_d = [2]\n\
                    [channel]\ntimes = [1.0]\n\
                    [coupling]\nt_coupling = 0.1\n\
                    [tensile]\npull_speed = 0.1\n";
@@ -282,6 +291,7 @@ const STRUCT_SECTIONS: &[(&str, &str)] = &[
     ("DumbbellSpec", "micro.dumbbell"),
     ("NetworkSpec", "micro.network"),
     ("SaosSpec", "saos"),
+    ("CalibrateSpec", "calibrate"),
     ("ChannelSpec", "channel"),
     ("TensileSpec", "tensile"),
     ("CouplingSpec", "coupling"),

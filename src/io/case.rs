@@ -16,7 +16,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
-    /// Which scene to run: `equilibrium`, `shear`, `saos`, `form`, `channel` or `tensile`.
+    /// Which scene to run: `equilibrium`, `shear`, `saos`, `form`, `channel`, `tensile` or
+    /// `calibrate`.
     pub scene: SceneKind,
     /// Spatial dimension D: 2 or 3.
     #[serde(default = "default_dim")]
@@ -46,9 +47,13 @@ pub struct Case {
     /// SDPD box itself).
     #[serde(default)]
     pub micro: Option<MicroSpec>,
-    /// Oscillatory shear (scene `saos`).
+    /// Oscillatory shear (scenes `saos` and `calibrate`).
     #[serde(default)]
     pub saos: Option<SaosSpec>,
+    /// Calibration of the network's K_s and c_d against a measured G', G'' (scene
+    /// `calibrate`; the SAOS settings come from [saos], the network from [micro.network]).
+    #[serde(default)]
+    pub calibrate: Option<CalibrateSpec>,
     /// Start-up channel flow between walls (scene `channel`).
     #[serde(default)]
     pub channel: Option<ChannelSpec>,
@@ -213,6 +218,33 @@ pub struct CouplingSpec {
     pub fail_time: f64,
 }
 
+/// SAOS calibration of the network model: a sweep over K_s and c_d at the case's phi_gel,
+/// a power law G' = C K_s^a c_d^b at the top frequency, and the (K_s, c_d) whose curves
+/// match a measured G'(omega), G''(omega) best.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrateSpec {
+    /// CSV file of the measured moduli with columns omega,g_storage,g_loss (any units, see
+    /// g_scale and omega_scale); a relative path is taken from the case file's directory.
+    pub measured: String,
+    /// Bond strengths K_s of the sweep [energy] (they replace micro.network.k_s).
+    pub k_s: Vec<f64>,
+    /// Crosslinking degrees c_d of the sweep (they replace micro.network.c_d).
+    pub c_d: Vec<usize>,
+    /// Model stress per measured stress unit: G_model = g_scale x G_measured.
+    #[serde(default = "one")]
+    pub g_scale: f64,
+    /// Model frequency per measured frequency unit: omega_model = omega_scale x
+    /// omega_measured (absent: the highest measured frequency maps onto the highest SAOS
+    /// frequency).
+    #[serde(default)]
+    pub omega_scale: Option<f64>,
+    /// A tensile case written as `calibrated-tensile.toml` with the chosen micro.network
+    /// k_s, c_d and phi_gel; a relative path is taken from the case file's directory.
+    #[serde(default)]
+    pub tensile_case: Option<String>,
+}
+
 /// Tensile-instability remedies of the macroscale SPH.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -326,6 +358,9 @@ pub enum SceneKind {
     /// Tensile test of a film pulled between two walls: writes `tensile.csv` (time, strain,
     /// stress, width_ratio, broken_bond_fraction) and field snapshots.
     Tensile,
+    /// SAOS sweep of the network over K_s and c_d, fitted to a measured G', G'': writes
+    /// `calibration.csv` and `calibration.json`.
+    Calibrate,
 }
 
 /// Micro models selectable by name.

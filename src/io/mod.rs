@@ -30,9 +30,37 @@ pub fn load_case(path: &Path, sets: &[String]) -> Result<(Case, String)> {
         .map_err(|e| Error::Io(format!("cannot read case file `{}`: {e}", path.display())))?;
     let mut table = parse_table(&text, &path.display().to_string())?;
     overrides::apply_all(&mut table, sets)?;
+    resolve_case_relative(&mut table, path);
     let case = case_from_table(table)?;
     let resolved = resolved_toml(&case)?;
     Ok((case, resolved))
+}
+
+/// Keys naming input files beside the case: a relative path is taken from the case file's
+/// directory (and written back absolute, so the resolved case loads from anywhere). Other
+/// paths (`micro.network.load`, `--out`) are relative to the working directory.
+pub const CASE_RELATIVE_PATHS: &[&str] = &["calibrate.measured", "calibrate.tensile_case"];
+
+/// Make the [`CASE_RELATIVE_PATHS`] of `table` absolute, from the directory of `case_path`.
+fn resolve_case_relative(table: &mut Table, case_path: &Path) {
+    let dir = case_path.parent().unwrap_or(Path::new(""));
+    for key in CASE_RELATIVE_PATHS {
+        let Some((section, leaf)) = key.split_once('.') else {
+            continue;
+        };
+        let Some(toml::Value::Table(t)) = table.get_mut(section) else {
+            continue;
+        };
+        let Some(toml::Value::String(p)) = t.get_mut(leaf) else {
+            continue;
+        };
+        if p.trim().is_empty() || Path::new(p.as_str()).is_absolute() {
+            continue;
+        }
+        let joined = dir.join(p.as_str());
+        let joined = std::path::absolute(&joined).unwrap_or(joined);
+        *p = joined.display().to_string();
+    }
 }
 
 /// Parse and check case text (no overrides), e.g. a resolved case or a test fixture.

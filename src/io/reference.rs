@@ -151,7 +151,15 @@ pub const SECTIONS: &[SectionDoc] = &[
         path: "saos",
         required: false,
         array: false,
-        doc: "Oscillatory shear (scene `saos`).",
+        doc: "Oscillatory shear (scenes `saos` and `calibrate`).",
+    },
+    SectionDoc {
+        path: "calibrate",
+        required: false,
+        array: false,
+        doc: "Calibration of the network's K_s and c_d against a measured G', G'' (scene \
+              `calibrate`; the SAOS settings come from [saos], the network from \
+              [micro.network]).",
     },
     SectionDoc {
         path: "channel",
@@ -190,7 +198,15 @@ pub const SECTIONS: &[SectionDoc] = &[
 ];
 
 /// Scene names accepted by `scene`.
-pub const SCENES: &[&str] = &["equilibrium", "shear", "saos", "form", "channel", "tensile"];
+pub const SCENES: &[&str] = &[
+    "equilibrium",
+    "shear",
+    "saos",
+    "form",
+    "channel",
+    "tensile",
+    "calibrate",
+];
 /// Remedies accepted by `tensile.remedy`.
 pub const REMEDIES: &[&str] = &["none", "artificial_stress", "shifting"];
 /// Field snapshot formats accepted by `output.fields`.
@@ -243,8 +259,9 @@ pub const KEYS: &[KeyDoc] = &[
     required(
         "scene",
         Choice(SCENES),
-        "`equilibrium`, `shear`, `saos`, `form`, `channel`, `tensile`",
-        "Which scene to run: `equilibrium`, `shear`, `saos`, `form`, `channel` or `tensile`.",
+        "`equilibrium`, `shear`, `saos`, `form`, `channel`, `tensile`, `calibrate`",
+        "Which scene to run: `equilibrium`, `shear`, `saos`, `form`, `channel`, `tensile` or \
+         `calibrate`.",
     ),
     key(
         "dim",
@@ -674,6 +691,51 @@ pub const KEYS: &[KeyDoc] = &[
         None,
         "non-empty, each in (0, 10]",
         "Optional strain amplitudes of a linearity check at the highest frequency.",
+    ),
+    // [calibrate]
+    required(
+        "calibrate.measured",
+        Str,
+        "a readable CSV with a header naming omega, g_storage, g_loss; >= 2 rows, each \
+         value > 0; covering the SAOS frequencies after omega_scale",
+        "CSV file of the measured moduli with columns omega,g_storage,g_loss (any units, see \
+         g_scale and omega_scale); a relative path is taken from the case file's directory.",
+    ),
+    required(
+        "calibrate.k_s",
+        FloatArray,
+        "each > 0, at least 2 distinct values",
+        "Bond strengths K_s of the sweep [energy] (they replace micro.network.k_s).",
+    ),
+    required(
+        "calibrate.c_d",
+        UIntArray,
+        "non-empty, each 1 to 12",
+        "Crosslinking degrees c_d of the sweep (they replace micro.network.c_d).",
+    ),
+    key(
+        "calibrate.g_scale",
+        Float,
+        Some("1.0"),
+        "> 0",
+        "Model stress per measured stress unit: G_model = g_scale x G_measured.",
+    ),
+    key(
+        "calibrate.omega_scale",
+        Float,
+        None,
+        "> 0",
+        "Model frequency per measured frequency unit: omega_model = omega_scale x \
+         omega_measured (absent: the highest measured frequency maps onto the highest SAOS \
+         frequency).",
+    ),
+    key(
+        "calibrate.tensile_case",
+        Str,
+        None,
+        "a case file of scene `tensile` with micro.model = \"network\"",
+        "A tensile case written as `calibrated-tensile.toml` with the chosen micro.network \
+         k_s, c_d and phi_gel; a relative path is taken from the case file's directory.",
     ),
     // [channel]
     key(

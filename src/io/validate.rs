@@ -290,6 +290,7 @@ fn scene_name(s: SceneKind) -> &'static str {
         SceneKind::Form => "form",
         SceneKind::Channel => "channel",
         SceneKind::Tensile => "tensile",
+        SceneKind::Calibrate => "calibrate",
     }
 }
 
@@ -730,7 +731,9 @@ impl Case {
         in_half_open("time.dt_factor", t.dt_factor, 0.0, 1.0)?;
         let source = match self.scene {
             SceneKind::Equilibrium | SceneKind::Shear => None,
-            SceneKind::Saos => Some("[saos] (cycles and transient_cycles per frequency)"),
+            SceneKind::Saos | SceneKind::Calibrate => {
+                Some("[saos] (cycles and transient_cycles per frequency)")
+            }
             SceneKind::Form => {
                 Some("the formation times (micro.network.equilibration_time + formation_time)")
             }
@@ -842,10 +845,22 @@ impl Case {
     /// Which tables each scene needs or refuses.
     fn validate_scene(&self) -> Result<()> {
         let scene = scene_name(self.scene);
-        if self.saos.is_some() && self.scene != SceneKind::Saos {
+        if self.saos.is_some() && !matches!(self.scene, SceneKind::Saos | SceneKind::Calibrate) {
             return Err(Error::case(
                 "saos",
-                format!("[saos] is given but scene is `{scene}`; [saos] is only for scene `saos`"),
+                format!(
+                    "[saos] is given but scene is `{scene}`; [saos] is only for the scenes \
+                     `saos` and `calibrate`"
+                ),
+            ));
+        }
+        if self.calibrate.is_some() && self.scene != SceneKind::Calibrate {
+            return Err(Error::case(
+                "calibrate",
+                format!(
+                    "[calibrate] is given but scene is `{scene}`; [calibrate] is only for \
+                     scene `calibrate`"
+                ),
             ));
         }
         if self.channel.is_some() && self.scene != SceneKind::Channel {
@@ -970,7 +985,136 @@ impl Case {
                     }
                 }
             },
+            SceneKind::Calibrate => self.validate_calibrate()?,
             SceneKind::Equilibrium | SceneKind::Shear => {}
+        }
+        Ok(())
+    }
+
+    /// Scene `calibrate`: the network model, at least two SAOS frequencies, the sweep, the
+    /// measured curve (read and checked here, so `--check` refuses a bad file) and the
+    /// tensile case to write calibrated.
+    fn validate_calibrate(&self) -> Result<()> {
+        let c = self.calibrate.as_ref().ok_or_else(|| {
+            Error::case(
+                "calibrate",
+                "scene `calibrate` needs a [calibrate] table with calibrate.measured, \
+                 calibrate.k_s and calibrate.c_d",
+            )
+        })?;
+        let saos = self.saos.as_ref().ok_or_else(|| {
+            Error::case(
+                "saos",
+                "scene `calibrate` needs a [saos] table: gamma0 and the frequencies \
+                 (saos.omegas, or saos.omega_min, saos.omega_max, saos.n_omega) of every \
+                 sweep point",
+            )
+        })?;
+        let net = match &self.micro {
+            Some(m) if m.model == ModelKind::Network => m.network.as_ref(),
+            Some(m) => {
+                return Err(Error::case(
+                    "micro.model",
+                    format!(
+                        "scene `calibrate` sweeps the network model: it needs \
+                         micro.model = \"network\", got `{}`",
+                        model_name(m.model)
+                    ),
+                ))
+            }
+            None => None,
+        }
+        .ok_or_else(|| {
+            Error::case(
+                "micro",
+                "scene `calibrate` sweeps the network model: it needs [micro] with \
+                 micro.model = \"network\" and a [micro.network] table (phi_gel, r_c, ...)",
+            )
+        })?;
+        validate_saos(saos)?;
+        let omegas = crate::scene::saos::frequencies(saos)?;
+        if omegas.len() < 2 {
+            return Err(Error::case(
+                if saos.omegas.is_some() {
+                    "saos.omegas"
+                } else {
+                    "saos.n_omega"
+                },
+                format!(
+                    "scene `calibrate` compares the log-log slope of G'(omega): it needs at \
+                     least 2 frequencies, got {}",
+                    omegas.len()
+                ),
+            ));
+        }
+        if c.k_s.is_empty() {
+            return Err(Error::case(
+                "calibrate.k_s",
+                "the sweep is empty: list at least 2 distinct bond strengths (each > 0), e.g. \
+                 k_s = [25.0, 50.0, 100.0]",
+            ));
+        }
+        for (i, &k) in c.k_s.iter().enumerate() {
+            positive(&format!("calibrate.k_s[{i}]"), k)?;
+            if c.k_s[..i].contains(&k) {
+                return Err(Error::case(
+                    format!("calibrate.k_s[{i}]"),
+                    format!("{k} is listed twice; each K_s of the sweep once"),
+                ));
+            }
+        }
+        if c.k_s.len() < 2 {
+            return Err(Error::case(
+                "calibrate.k_s",
+                format!(
+                    "the power law G' = C K_s^a c_d^b needs at least 2 distinct K_s, got {:?}",
+                    c.k_s
+                ),
+            ));
+        }
+        if c.c_d.is_empty() {
+            return Err(Error::case(
+                "calibrate.c_d",
+                "the sweep is empty: list at least one crosslinking degree (each 1 to 12), \
+                 e.g. c_d = [2, 3, 4]",
+            ));
+        }
+        for (i, &cd) in c.c_d.iter().enumerate() {
+            let key = format!("calibrate.c_d[{i}]");
+            in_range(&key, cd, 1, 12)?;
+            if c.c_d[..i].contains(&cd) {
+                return Err(Error::case(
+                    key,
+                    format!("{cd} is listed twice; each c_d of the sweep once"),
+                ));
+            }
+            if let Some(target) = net.target_bonds_per_gel {
+                if target > cd as f64 {
+                    return Err(Error::case(
+                        "micro.network.target_bonds_per_gel",
+                        format!(
+                            "must be <= every c_d of the sweep; {target} > calibrate.c_d[{i}] \
+                             = {cd} (leave it out: each sweep point then forms up to its c_d)"
+                        ),
+                    ));
+                }
+            }
+        }
+        if net.load.is_some() {
+            return Err(Error::case(
+                "micro.network.load",
+                "scene `calibrate` forms a network for every (K_s, c_d) of the sweep; `load` \
+                 (one saved set of realizations) does not apply",
+            ));
+        }
+        positive("calibrate.g_scale", c.g_scale)?;
+        if let Some(w) = c.omega_scale {
+            positive("calibrate.omega_scale", w)?;
+        }
+        let measured = crate::scene::calibrate::Measured::read(std::path::Path::new(&c.measured))?;
+        measured.on_frequencies(&omegas, c.g_scale, c.omega_scale)?;
+        if let Some(t) = &c.tensile_case {
+            crate::scene::calibrate::load_tensile_case(std::path::Path::new(t))?;
         }
         Ok(())
     }

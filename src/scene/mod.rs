@@ -1,6 +1,7 @@
 //! Scene drivers: what a case asks the program to do. A scene is a file here plus one line
 //! in [`run`]'s dispatch.
 
+pub mod calibrate;
 pub mod channel;
 pub mod checkpoints;
 pub mod coupled;
@@ -75,6 +76,11 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
     if case.scene == SceneKind::Channel {
         return Ok(Plan {
             lines: channel::plan_lines(case)?,
+        });
+    }
+    if case.scene == SceneKind::Calibrate {
+        return Ok(Plan {
+            lines: calibrate::plan_lines(case)?,
         });
     }
     let s = setup::build::<D>(case, 0)?;
@@ -195,6 +201,7 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
         SceneKind::Channel => Some(channel::run(case, world, &opts.out_dir)?),
         SceneKind::Tensile => Some(tensile::run(case, world, opts)?),
         SceneKind::Saos => Some(saos::run(case, world, &opts.out_dir)?),
+        SceneKind::Calibrate => Some(calibrate::run(case, world, &opts.out_dir)?),
         SceneKind::Shear if case.micro.is_some() => {
             Some(model_shear::run(case, world, &opts.out_dir)?)
         }

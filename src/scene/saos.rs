@@ -131,7 +131,7 @@ fn fits<const D: usize>(
 
 /// Mean over realizations; the error is the spread over realizations when there are
 /// several, else the fit's own error.
-fn combine(fits: &[Fit]) -> Point {
+pub fn combine(fits: &[Fit]) -> Point {
     let n = fits.len() as f64;
     let mean = |f: &dyn Fn(&Fit) -> f64| fits.iter().map(f).sum::<f64>() / n;
     let sem = |f: &dyn Fn(&Fit) -> f64, own: &dyn Fn(&Fit) -> f64| {
