@@ -966,3 +966,172 @@ fn micro_boxes_need_a_coupled_network_an_interval_and_fluid_ids() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+// ---------------------------------------------------------------------------------------
+// Scene `calibrate`.
+// ---------------------------------------------------------------------------------------
+
+/// A valid `calibrate` case; its measured file `measured-ok.csv` lies beside the case files
+/// (relative paths are taken from the case file's directory).
+const CALIBRATE: &str = r#"scene = "calibrate"
+dim = 2
+[box]
+cells = [8, 8]
+[micro]
+model = "network"
+[micro.network]
+phi_gel = 0.69
+c_d = 3
+k_s = 50.0
+r_c = 1.5
+[saos]
+omegas = [1.0, 10.0]
+[calibrate]
+measured = "measured-ok.csv"
+k_s = [25.0, 50.0]
+c_d = [2, 3]
+"#;
+
+/// Write `text` beside the case files under `name`.
+fn beside_cases(name: &str, text: &str) {
+    let dir = case_file("").parent().unwrap().to_path_buf();
+    std::fs::write(dir.join(name), text).unwrap();
+}
+
+fn calibrate_case() -> &'static str {
+    beside_cases(
+        "measured-ok.csv",
+        "# comment\nomega,g_storage,g_loss\n0.1,1.0,2.0\n1.0,2.0,3.0\n",
+    );
+    CALIBRATE
+}
+
+#[test]
+fn valid_calibrate_case_checks_ok_and_prints_the_plan() {
+    let out = run_case(calibrate_case(), &[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{stderr}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    for needle in ["sweep points", "4", "tasks", "cost estimate", "omega_scale"] {
+        assert!(stdout.contains(needle), "plan lacks `{needle}`:\n{stdout}");
+    }
+}
+
+#[test]
+fn calibrate_missing_measured_file() {
+    let text = with(calibrate_case(), "measured-ok.csv", "no-such-file.csv");
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["calibrate.measured", "no-such-file.csv", "cannot read"],
+    );
+}
+
+#[test]
+fn calibrate_measured_file_without_the_columns() {
+    beside_cases(
+        "measured-bad.csv",
+        "freq,gp,gpp\n0.1,1.0,2.0\n1.0,2.0,3.0\n",
+    );
+    let text = with(calibrate_case(), "measured-ok.csv", "measured-bad.csv");
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["calibrate.measured", "no column `omega`", "g_storage"],
+    );
+    // The columns are there but a value is not positive.
+    beside_cases(
+        "measured-neg.csv",
+        "omega,g_storage,g_loss\n0.1,-1.0,2.0\n1.0,2.0,3.0\n",
+    );
+    let text = with(calibrate_case(), "measured-ok.csv", "measured-neg.csv");
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["calibrate.measured", "line 2", "> 0"],
+    );
+}
+
+#[test]
+fn calibrate_frequencies_outside_the_measured_range() {
+    let out = run_case(calibrate_case(), &["--set", "calibrate.omega_scale=100.0"]);
+    assert_rejected(
+        &out,
+        &["calibrate.omega_scale", "outside the measured range"],
+    );
+}
+
+#[test]
+fn calibrate_negative_k_s() {
+    let text = with(
+        calibrate_case(),
+        "k_s = [25.0, 50.0]",
+        "k_s = [25.0, -50.0]",
+    );
+    assert_rejected(&run_case(&text, &[]), &["calibrate.k_s[1]", "> 0", "-50"]);
+}
+
+#[test]
+fn calibrate_zero_c_d() {
+    let text = with(calibrate_case(), "c_d = [2, 3]", "c_d = [0, 3]");
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["calibrate.c_d[0]", "between 1 and 12", "got 0"],
+    );
+}
+
+#[test]
+fn calibrate_empty_sweep() {
+    let text = with(calibrate_case(), "k_s = [25.0, 50.0]", "k_s = []");
+    assert_rejected(&run_case(&text, &[]), &["calibrate.k_s", "sweep is empty"]);
+    let text = with(calibrate_case(), "c_d = [2, 3]", "c_d = []");
+    assert_rejected(&run_case(&text, &[]), &["calibrate.c_d", "sweep is empty"]);
+    // One K_s cannot give the exponent a.
+    let text = with(calibrate_case(), "k_s = [25.0, 50.0]", "k_s = [25.0]");
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["calibrate.k_s", "at least 2 distinct K_s"],
+    );
+}
+
+#[test]
+fn calibrate_needs_two_frequencies_and_the_network() {
+    let text = with(calibrate_case(), "omegas = [1.0, 10.0]", "omegas = [1.0]");
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["saos.omegas", "at least 2 frequencies"],
+    );
+    let text = with(
+        calibrate_case(),
+        "scene = \"calibrate\"",
+        "scene = \"saos\"",
+    );
+    assert_rejected(&run_case(&text, &[]), &["`calibrate`", "scene is `saos`"]);
+}
+
+#[test]
+fn calibrate_tensile_case_that_is_not_a_tensile_network_case() {
+    let text = format!("{}tensile_case = \"missing.toml\"\n", calibrate_case());
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["calibrate.tensile_case", "missing.toml"],
+    );
+    beside_cases("saos-case.toml", SAOS);
+    let text = format!("{}tensile_case = \"saos-case.toml\"\n", calibrate_case());
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["calibrate.tensile_case", "scene `saos`", "scene `tensile`"],
+    );
+}
+
+#[test]
+fn calibrate_dt_above_the_bond_limit_of_a_sweep_point() {
+    // The bond limit 0.2 / sqrt(4 K_s / m) is 0.0141 at micro.network.k_s = 50, which
+    // dt = 0.012 passes, but 0.0071 at the sweep's K_s = 200.
+    let text = with(
+        calibrate_case(),
+        "k_s = [25.0, 50.0]",
+        "k_s = [25.0, 200.0]",
+    ) + "[time]\ndt = 0.012\n";
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["time.dt", "bond stability limit 7.0711e-3"],
+    );
+}
