@@ -30,7 +30,9 @@
 //!    units; the c_d with the lowest score wins, with its K_s(c_d). Model moduli below
 //!    1e-3 of the sweep point's top-frequency G' are floored there before taking logs (a
 //!    network too floppy to carry G' at a low frequency then scores badly instead of
-//!    failing).
+//!    failing). Each candidate also reports `k_s_sweep`, the K_s at which the sweep's own
+//!    top-frequency G' at that c_d (log-log between grid points) equals the measured one:
+//!    not used in the choice, it shows what the power law's lack of fit costs in K_s.
 //!
 //! Writes `calibration.csv` (`k_s,c_d,omega,g_storage,g_loss,g_storage_err,g_loss_err`,
 //! every sweep point, the mean over realizations), `calibration.json` (the fit, the
@@ -553,6 +555,10 @@ pub struct Candidate {
     pub k_s: f64,
     /// Whether K_s lies inside the swept K_s range (else the shape is the end point's).
     pub k_s_in_sweep: bool,
+    /// A check on the power law, not used in the choice: the K_s at which the sweep's own
+    /// top-frequency G' at this c_d, interpolated in log-log between grid points, equals
+    /// the measured one (None when the grid does not bracket it).
+    pub k_s_sweep: Option<f64>,
     /// The sweep's log-log slope of G'(omega) at that K_s.
     pub slope: f64,
     /// The sweep's G''/G' at every frequency at that K_s.
@@ -598,6 +604,12 @@ pub fn candidates(
                 pts.iter().map(|p| log_moduli(p, k_top)).collect();
             let k_s = law.k_s_for(target.g_storage_top, c_d);
             let at = k_s.ln();
+            let g_top = target.g_storage_top.ln();
+            let k_s_sweep = (1..pts.len()).find_map(|j| {
+                let (y0, y1) = (logs[j - 1].0[k_top], logs[j].0[k_top]);
+                let inside = (y0 - g_top) * (y1 - g_top) <= 0.0 && y0 != y1;
+                inside.then(|| (lk[j - 1] + (g_top - y0) / (y1 - y0) * (lk[j] - lk[j - 1])).exp())
+            });
             let mut inside = true;
             let mut ln_gs = Vec::with_capacity(nw);
             let mut ln_gl = Vec::with_capacity(nw);
@@ -623,6 +635,7 @@ pub fn candidates(
                 c_d,
                 k_s,
                 k_s_in_sweep: inside,
+                k_s_sweep,
                 slope,
                 ratio: ln_ratio.iter().map(|x| x.exp()).collect(),
                 g_storage: ln_gs.iter().map(|x| x.exp()).collect(),
@@ -1025,8 +1038,8 @@ fn run_dim<const D: usize>(
     let cands = candidates(&sweep, &c.c_d, &law, &target);
     for k in &cands {
         log::info!(
-            "c_d {}: K_s {:.4} ({}), slope {:.4} (measured {:.4}), ln(G''/G') rms error \
-             {:.4}, score {:.4}",
+            "c_d {}: K_s {:.4} ({}; the sweep's own G' gives {}), slope {:.4} (measured \
+             {:.4}), ln(G''/G') rms error {:.4}, score {:.4}",
             k.c_d,
             k.k_s,
             if k.k_s_in_sweep {
@@ -1034,6 +1047,8 @@ fn run_dim<const D: usize>(
             } else {
                 "OUTSIDE the sweep"
             },
+            k.k_s_sweep
+                .map_or("no bracket".to_string(), |x| format!("{x:.4}")),
             k.slope,
             target.slope,
             k.ratio_error_rms_log,
