@@ -842,7 +842,8 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
         (
             "network formations".into(),
             format!(
-                "{} (once per sweep point and realization)",
+                "{} on one rank (each rank forms the realizations of its tasks once; none \
+                 twice when run.replicas is a multiple of the rank count)",
                 pairs.len() * reps
             ),
         ),
