@@ -213,7 +213,7 @@ fn calibration_recovers_the_hidden_parameters() {
             c["k_s"].as_f64().unwrap(),
             c["k_s_in_sweep"],
             c["slope"].as_f64().unwrap(),
-            c["ratio"],
+            floats(&c["ratio"]),
             c["score"].as_f64().unwrap()
         );
     }
@@ -227,9 +227,12 @@ fn calibration_recovers_the_hidden_parameters() {
     );
     let k_s = j["chosen"]["k_s"].as_f64().unwrap();
     let c_d = j["chosen"]["c_d"].as_u64().unwrap() as usize;
+    let best = &j["candidates"].as_array().unwrap()[1];
     eprintln!(
-        "recovered K_s = {k_s:.3} ({:+.1}% from {K_S}), c_d = {c_d} (hidden {C_D})",
-        100.0 * (k_s / K_S - 1.0)
+        "recovered K_s = {k_s:.3} ({:+.1}% from {K_S}; the sweep's own G' gives {}), c_d = \
+         {c_d} (hidden {C_D})",
+        100.0 * (k_s / K_S - 1.0),
+        best["k_s_sweep"]
     );
     assert_eq!(c_d, C_D, "c_d");
     assert!((k_s / K_S - 1.0).abs() <= 0.1, "K_s = {k_s}, hidden {K_S}");
