@@ -225,3 +225,37 @@ fn coupled_channel_is_bit_identical_on_1_2_3_ranks_and_macro_ranks() {
         assert_eq!(&tables[0], t, "run {k} differs from the single-rank run");
     }
 }
+
+#[test]
+fn a_plan_refused_on_two_ranks_stops_both() {
+    // A time step above the bond limit is refused by the plan: every rank checks it, so the
+    // job ends with exit 2 instead of rank 1 waiting for rank 0 forever.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = std::env::temp_dir().join(format!("lhmm-plan-refused-{}", std::process::id()));
+    let mut child = std::process::Command::new("mpirun")
+        .current_dir(root)
+        .args(["-n", "2", "--oversubscribe"])
+        .arg(env!("CARGO_BIN_EXE_lhmm-mpi"))
+        .arg("cases/psa/ad1-saos.toml")
+        .arg("--out")
+        .arg(&out)
+        .args(["--set", "time.dt=0.5"])
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > std::time::Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("the job did not end within 60 s: a rank is waiting");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    assert_eq!(status.code(), Some(2));
+}

@@ -190,9 +190,12 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
         ));
     }
     prepare_dir(&opts.out_dir)?;
+    // Every rank checks the plan (it is deterministic), so a refused plan stops them all
+    // instead of leaving the others waiting for rank 0; rank 0 logs it.
+    let plan = plan(case)?;
     if world.rank() == 0 {
         std::fs::write(opts.out_dir.join("case.toml"), &opts.resolved_case_toml)?;
-        log::info!("plan:\n{}", plan(case)?);
+        log::info!("plan:\n{plan}");
     }
     // Scenes on micro models collect their final figures; the periodic box scenes below
     // also write per-replica thermodynamics.
