@@ -943,12 +943,8 @@ fn run_dim<const D: usize>(
     world: &World,
     out: &Path,
 ) -> Result<Option<serde_json::Value>> {
-    if world.rank() != 0 {
-        // Rank 0 has checked the plan (every sweep point's time step) before the scene
-        // started; the others check it too, so that a refused sweep point stops every rank
-        // instead of leaving them waiting for rank 0 in the first collective.
-        plan_lines(case)?;
-    }
+    // Every rank has checked the plan (every sweep point's time step) before the scene
+    // started (`scene::run`), so a refused sweep point stops them all.
     let c = spec(case)?;
     let s = saos_spec(case)?;
     let omegas = frequencies(s)?;
