@@ -305,21 +305,7 @@ fn a_box_series_has_particles_and_bonds_on_one_geometry() {
 /// Run the binary (one rank, no mpirun) on `case` with `--set` overrides into a fresh dir.
 fn run(case: &Path, sets: &[&str], tag: &str) -> PathBuf {
     let out = temp_dir(tag);
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_lhmm-mpi"));
-    cmd.arg(case).arg("--out").arg(&out);
-    for s in sets {
-        cmd.arg("--set").arg(s);
-    }
-    let o = cmd
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "lhmm-mpi failed:\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    common::run_single_ok(case, &out, sets);
     out
 }
 

@@ -10,6 +10,8 @@
 //! Skipped with a message when `.venv/bin/python` cannot import matplotlib and numpy
 //! (`scripts/setup` makes the venv; CI runs it).
 
+mod common;
+
 use serde_json::Value;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -52,21 +54,7 @@ fn temp_dir(tag: &str) -> PathBuf {
 
 /// Run the binary (one rank) on `case` with `--set` overrides into `out`.
 fn run_case(case: &str, sets: &[&str], out: &Path) {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_lhmm-mpi"));
-    cmd.arg(root().join(case)).arg("--out").arg(out);
-    for s in sets {
-        cmd.arg("--set").arg(s);
-    }
-    let o = cmd
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "lhmm-mpi {case} failed:\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    common::run_single_ok(&root().join(case), out, sets);
 }
 
 /// `scripts/plot ARGS` (through its shebang, as a user runs it).

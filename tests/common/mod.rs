@@ -22,6 +22,30 @@ pub fn mpirun(ranks: usize, case: &Path, out: &Path, extra: &[&str]) -> Output {
         .expect("could not start mpirun: run scripts/setup to install OpenMPI")
 }
 
+/// Run `lhmm-mpi case --out out` with `--set` overrides as one rank (no mpirun), from the
+/// crate root; panic with the log unless it succeeds.
+pub fn run_single_ok(case: &Path, out: &Path, sets: &[&str]) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_lhmm-mpi"));
+    cmd.current_dir(env!("CARGO_MANIFEST_DIR"))
+        .arg(case)
+        .arg("--out")
+        .arg(out);
+    for s in sets {
+        cmd.arg("--set").arg(s);
+    }
+    let o = cmd
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .expect("cannot start lhmm-mpi");
+    assert!(
+        o.status.success(),
+        "lhmm-mpi {} failed:\n{}",
+        case.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 /// Like [`mpirun`], but panic with the log unless the run succeeds; returns the log.
 pub fn mpirun_ok(ranks: usize, case: &Path, out: &Path, extra: &[&str]) -> String {
     let o = mpirun(ranks, case, out, extra);
