@@ -536,8 +536,8 @@ impl<const D: usize> Film<D> {
         Sample {
             time: s.time,
             strain: self.strain(),
-            stress: -s.wall_force[1][1] / section(p.width),
-            stress_mean: -s.wall_force[1][1] / section(p.width),
+            stress: self.stress(),
+            stress_mean: self.stress(),
             width_ratio,
             broken_bond_fraction: 0.0,
             stress_estimate: self.estimate(width_ratio),
@@ -859,7 +859,7 @@ pub fn run_film_from<const D: usize>(
                      {steps}, dt {dt:.3e}, ETA {:.0} s",
                     film.strain(),
                     p.final_strain,
-                    -film.system.wall_force[1][1] / p.width.powi(D as i32 - 1),
+                    film.stress(),
                     pr.samples.last().map_or(1.0, |s: &Sample| s.width_ratio),
                     elapsed * (1.0 - done) / done.max(1e-12)
                 );
