@@ -1,11 +1,15 @@
-//! The PSA study at quick sizes (`cases/psa/`): the linear moduli of the four formulations
-//! of the paper, AD1 (blank), AD2 (+CTA), AD3 (+AMA) and AD4 (+CTA+AMA), by SAOS of their
-//! gel/sol networks. The paper's ordering at the top frequency, G'(AD3) > G'(AD1) >
-//! G'(AD4) > G'(AD2), and AD2 liquid-like (G'' > G' at low frequency), each judged beyond
-//! the standard errors of the realizations.
+//! The PSA study at quick sizes (`cases/psa/`) for the four formulations of the paper, AD1
+//! (blank), AD2 (+CTA), AD3 (+AMA) and AD4 (+CTA+AMA):
+//! - the linear moduli by SAOS of their gel/sol networks: the paper's ordering at the top
+//!   frequency, G'(AD3) > G'(AD1) > G'(AD4) > G'(AD2), and AD2 liquid-like (G'' > G' at low
+//!   frequency), each judged beyond the standard errors of the realizations;
+//! - the tensile signatures, read from each run's `tensile.csv` through the curve figures of
+//!   `lhmm::continuum::curve` (failure detected from the curve, not by construction),
+//!   and the figures of `scripts/plot` drawn from the four runs.
 
 mod common;
 
+use lhmm::continuum::curve::{CurveFigures, Point};
 use std::path::{Path, PathBuf};
 
 /// (omega, G', G'', stderr G', stderr G'') rows of a `saos.csv`.
@@ -67,4 +71,113 @@ fn linear_moduli_of_ad1_to_ad4_are_ordered_as_measured() {
             b.2
         );
     }
+}
+
+/// The points and figures of a tensile run's `tensile.csv`.
+fn tensile_curve(out: &Path) -> (Vec<Point>, CurveFigures) {
+    let text = std::fs::read_to_string(out.join("tensile.csv")).unwrap();
+    let points = CurveFigures::parse_csv(&text).expect("tensile.csv parses");
+    let figures = CurveFigures::of(&points).expect("a curve beyond strain 0");
+    (points, figures)
+}
+
+/// The load-cell average (not smoothed) at the sample nearest `strain`.
+fn stress_at(points: &[Point], strain: f64) -> f64 {
+    points
+        .iter()
+        .min_by(|a, b| (a.strain - strain).abs().total_cmp(&(b.strain - strain).abs()))
+        .unwrap()
+        .stress
+}
+
+#[test]
+fn tensile_signatures_of_ad1_to_ad4() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let tmp = std::env::temp_dir().join(format!("lhmm-psa-tensile-{}", std::process::id()));
+    let samples = ["ad1", "ad2", "ad3", "ad4"];
+    // The four quick cases at once, one rank each (the 2 cores are shared).
+    std::thread::scope(|scope| {
+        for s in samples {
+            let (root, tmp) = (&root, &tmp);
+            scope.spawn(move || {
+                let case = root.join(format!("cases/psa/{s}-tensile.toml"));
+                common::run_single_ok(&case, &tmp.join(s), &[]);
+            });
+        }
+    });
+    let curves: Vec<(Vec<Point>, CurveFigures)> =
+        samples.iter().map(|s| tensile_curve(&tmp.join(s))).collect();
+    for (s, (_, f)) in samples.iter().zip(&curves) {
+        eprintln!("{s}: {f:?}");
+    }
+    let [ad1, ad2, ad3, ad4] = [&curves[0], &curves[1], &curves[2], &curves[3]];
+
+    // AD2 carries the least stress: its peak is below every other sample's.
+    for (s, other) in [("ad1", ad1), ("ad3", ad3), ("ad4", ad4)] {
+        assert!(
+            ad2.1.peak_stress < 0.85 * other.1.peak_stress,
+            "AD2's peak {} not below {s}'s {}",
+            ad2.1.peak_stress,
+            other.1.peak_stress
+        );
+    }
+    // AD3 has the highest stress at small strain (0.2): over 3x the others'.
+    let small = |c: &(Vec<Point>, CurveFigures)| stress_at(&c.0, 0.2);
+    for (s, other) in [("ad1", ad1), ("ad2", ad2), ("ad4", ad4)] {
+        assert!(
+            small(ad3) > 3.0 * small(other),
+            "AD3 at strain 0.2: {} vs {s} {}",
+            small(ad3),
+            small(other)
+        );
+    }
+    // AD3 fails, with the broken-bond fraction at failure over 3x that at the peak.
+    let f3 = ad3.1.failure_strain.expect("AD3 fails within the run");
+    assert!(
+        ad3.1.broken_at_failure > 3.0 * ad3.1.broken_at_peak && ad3.1.broken_at_failure > 0.1,
+        "AD3's bonds at failure {} vs at the peak {}",
+        ad3.1.broken_at_failure,
+        ad3.1.broken_at_peak
+    );
+    // AD4 fails at a larger strain than AD3 (or not at all within the run).
+    if let Some(f4) = ad4.1.failure_strain {
+        assert!(f4 > f3 + 0.05, "AD4 fails at {f4}, AD3 at {f3}");
+    }
+    // AD1 holds a sustained level: from strain 0.1 to 80% of its failure strain (or of the
+    // run) its smoothed stress stays above half its peak.
+    assert!(ad1.1.level_ratio > 0.5, "AD1 level ratio {}", ad1.1.level_ratio);
+    // AD2, liquid-like, does not fail by the rule: its load falls like a viscous film's.
+    assert_eq!(ad2.1.failure_strain, None, "AD2 flows, it does not break");
+
+    // The figures of the four runs, normalised by AD1 as in the paper.
+    let figs = tmp.join("figures");
+    let mut plot = std::process::Command::new(root.join("scripts/plot"));
+    plot.args(samples.map(|s| tmp.join(s)))
+        .arg("--out")
+        .arg(&figs)
+        .args(["--labels", "AD1,AD2,AD3,AD4", "--normalise", "AD1"]);
+    let o = plot.output().expect("scripts/plot runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for name in ["stress-strain", "width", "stress-fields"] {
+        for ext in ["png", "pdf"] {
+            let size = std::fs::metadata(figs.join(format!("{name}.{ext}")))
+                .map(|m| m.len())
+                .unwrap_or(0);
+            assert!(size > 5_000, "{name}.{ext}: {size} bytes");
+        }
+    }
+    // The plotted stress of AD3 is its tensile.csv column over AD1's peak.
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(figs.join("figures.json")).unwrap())
+            .unwrap();
+    let series = &json["figures"]["stress-strain"]["series"];
+    let ad3_series = series
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["run"] == "AD3")
+        .expect("an AD3 series");
+    let want: f64 = ad3.0.iter().map(|p| p.stress).sum::<f64>() / ad1.1.peak_stress;
+    let got = ad3_series["sum_y"].as_f64().unwrap();
+    assert!((got - want).abs() < 1e-6 * want.abs(), "{got} vs {want}");
 }

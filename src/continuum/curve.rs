@@ -1,8 +1,24 @@
 //! The figures users read off a stress–strain curve (`tensile.csv`): the peak, the failure
-//! and the narrowest width. Failure is detected from the curve itself: the first strain
-//! after the peak at which the stress has fallen to half the peak or below. The row at
-//! strain 0 is left out: it is the walls' impulsive start against a fluid at rest, not a
-//! response of the material.
+//! and the narrowest width. The stress is first smoothed by a centred running mean over
+//! 2 [`SMOOTH`] + 1 samples (the micro stresses are noisy), and the row at strain 0 is left
+//! out: it is the walls' impulsive start against a fluid at rest, not a response of the
+//! material.
+//!
+//! Failure is detected from the curve itself, on the load a Newtonian film would keep:
+//! pulled at a constant speed V, an intact film thinning uniformly carries a viscous
+//! engineering stress 4 eta V / (L0 (1 + eps)^2), so `eta_E ~ stress (1 + eps)^2` is its
+//! apparent extensional viscosity up to the constant L0/V. Failure is the first strain after
+//! the maximum of eta_E at which it has fallen to half that maximum. A flowing, liquid-like
+//! film (whose stress falls by (L0/L)^2 without anything breaking) does not fail by this
+//! rule; a rupture, whose load goes to zero, does.
+
+/// Half-width of the running mean, in samples.
+pub const SMOOTH: usize = 2;
+
+/// Strain below which the peak is not sought: the start-up of the solvent's viscous load,
+/// which is largest at the first instant of a pull (4 eta V / L0) and decays while the
+/// polymer stress builds up, is not the material's peak.
+pub const PEAK_FROM_STRAIN: f64 = 0.1;
 
 /// One row of a tensile curve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,11 +36,12 @@ pub struct Point {
 /// The figures of a curve.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct CurveFigures {
-    /// Largest stress [pressure].
+    /// Largest (smoothed) stress from [`PEAK_FROM_STRAIN`] on [pressure].
     pub peak_stress: f64,
-    /// Strain at the largest stress.
+    /// Strain at the largest (smoothed) stress.
     pub strain_at_peak: f64,
-    /// First strain after the peak with stress <= peak / 2 (`None`: no failure in the run).
+    /// First strain at which stress (1 + strain)^2 has fallen to half its maximum (`None`:
+    /// no failure in the run).
     pub failure_strain: Option<f64>,
     /// Broken-bond fraction at the peak and at failure (the jump that goes with failure).
     pub broken_at_peak: f64,
@@ -32,9 +49,10 @@ pub struct CurveFigures {
     pub broken_at_failure: f64,
     /// Smallest width ratio before failure (over the whole run without failure).
     pub min_width_ratio: f64,
-    /// Mean stress from strain 0 to the peak over the peak: near 1 for a sustained level,
-    /// small for a curve that rises steeply to its peak.
-    pub plateau_ratio: f64,
+    /// Lowest stress from [`PEAK_FROM_STRAIN`] to 80% of the failure strain (of the run without
+    /// failure) over the peak: near 1 for a sustained level, small for a load that decays
+    /// well before failure.
+    pub level_ratio: f64,
 }
 
 impl CurveFigures {
@@ -42,28 +60,47 @@ impl CurveFigures {
     pub fn of(points: &[Point]) -> Option<Self> {
         let start = points.iter().position(|p| p.strain > 0.0)?;
         let points = &points[start..];
-        let (k_peak, peak) = points
+        let n = points.len();
+        let stress: Vec<f64> = (0..n)
+            .map(|k| {
+                let w = &points[k.saturating_sub(SMOOTH)..(k + SMOOTH + 1).min(n)];
+                w.iter().map(|p| p.stress).sum::<f64>() / w.len() as f64
+            })
+            .collect();
+        // The first of equal maxima.
+        let argmax =
+            |v: &[f64]| (0..v.len()).max_by(|&a, &b| v[a].total_cmp(&v[b]).then(b.cmp(&a)));
+        let from = points
             .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.stress.total_cmp(&b.1.stress))?;
-        let fail = points[k_peak..]
-            .iter()
-            .position(|p| p.stress <= 0.5 * peak.stress)
-            .map(|k| k + k_peak);
-        let until = fail.unwrap_or(points.len() - 1);
-        let mean_to_peak =
-            points[..=k_peak].iter().map(|p| p.stress).sum::<f64>() / (k_peak + 1) as f64;
+            .position(|p| p.strain >= PEAK_FROM_STRAIN)
+            .unwrap_or(0);
+        let k_peak = from + argmax(&stress[from..])?;
+        let eta_e: Vec<f64> = (0..n)
+            .map(|k| stress[k] * (1.0 + points[k].strain).powi(2))
+            .collect();
+        let k_eta = argmax(&eta_e)?;
+        let fail = (k_eta + 1..n).find(|&k| eta_e[k] <= 0.5 * eta_e[k_eta]);
+        let until = fail.unwrap_or(n - 1);
+        let level_to = 0.8 * points[until].strain;
+        let level = (0..until)
+            .filter(|&k| points[k].strain >= PEAK_FROM_STRAIN && points[k].strain <= level_to)
+            .map(|k| stress[k])
+            .fold(f64::INFINITY, f64::min);
         Some(CurveFigures {
-            peak_stress: peak.stress,
-            strain_at_peak: peak.strain,
+            peak_stress: stress[k_peak],
+            strain_at_peak: points[k_peak].strain,
             failure_strain: fail.map(|k| points[k].strain),
-            broken_at_peak: peak.broken_bond_fraction,
+            broken_at_peak: points[k_peak].broken_bond_fraction,
             broken_at_failure: points[until].broken_bond_fraction,
             min_width_ratio: points[..=until]
                 .iter()
                 .map(|p| p.width_ratio)
                 .fold(f64::INFINITY, f64::min),
-            plateau_ratio: mean_to_peak / peak.stress,
+            level_ratio: if level.is_finite() {
+                level / stress[k_peak]
+            } else {
+                1.0
+            },
         })
     }
 
@@ -116,19 +153,44 @@ mod tests {
     }
 
     #[test]
-    fn peak_and_failure_from_the_curve() {
-        // The start-up spike at strain 0 is not the peak.
-        let f = CurveFigures::of(&curve(&[9.0, 2.0, 4.0, 3.0, 1.9, 0.5])).unwrap();
+    fn smoothed_peak_and_failure_from_the_curve() {
+        // The start-up spike at strain 0 is not the peak. Smoothed (+-2 samples) stresses
+        // from strain 0.1: 4, 4, 4, 3.4, 2.6, 1.8, 1.2, 0.4, 0.25, 1/3.
+        let s = [9.0, 4.0, 4.0, 4.0, 4.0, 4.0, 1.0, 0.0, 0.0, 1.0, 0.0];
+        let f = CurveFigures::of(&curve(&s)).unwrap();
         assert_eq!(f.peak_stress, 4.0);
-        assert!((f.strain_at_peak - 0.2).abs() < 1e-12);
-        assert!((f.failure_strain.unwrap() - 0.4).abs() < 1e-12);
-        assert!((f.min_width_ratio - 0.8).abs() < 1e-12);
-        assert_eq!(f.broken_at_failure, 0.04);
-        assert!((f.plateau_ratio - 0.75).abs() < 1e-12);
-        // Without a drop to half the peak there is no failure.
-        let g = CurveFigures::of(&curve(&[0.0, 2.0, 4.0, 3.0, 2.5])).unwrap();
-        assert_eq!(g.failure_strain, None);
-        assert!((g.min_width_ratio - 0.8).abs() < 1e-12);
+        assert!((f.strain_at_peak - 0.1).abs() < 1e-12);
+        // stress (1 + strain)^2: 4.84, 5.76, 6.76 (the maximum), 6.66, 5.85, 4.61, 3.47,
+        // 1.30: below 6.76 / 2 first at strain 0.8.
+        assert!((f.failure_strain.unwrap() - 0.8).abs() < 1e-12);
+        assert!((f.min_width_ratio - 0.6).abs() < 1e-12);
+        assert_eq!(f.broken_at_failure, 0.5);
+        // Lowest smoothed stress over strains 0.1 to 0.64: 1.8 (at 0.6).
+        assert!(
+            (f.level_ratio - 1.8 / 4.0).abs() < 1e-12,
+            "{}",
+            f.level_ratio
+        );
+    }
+
+    #[test]
+    fn a_viscous_decay_is_not_failure() {
+        // A Newtonian film's load 1/(1 + strain)^2 falls to a quarter by strain 1 and is
+        // intact; the same film with its load gone at strain 1 has failed there.
+        let newtonian: Vec<f64> = (0..=10)
+            .map(|k| 1.0 / (1.0 + 0.1 * k as f64).powi(2))
+            .collect();
+        let f = CurveFigures::of(&curve(&newtonian)).unwrap();
+        assert_eq!(f.failure_strain, None);
+        assert!(f.level_ratio < 0.6, "{}", f.level_ratio);
+        let mut broken = newtonian.clone();
+        broken.extend([0.0; 6]);
+        let g = CurveFigures::of(&curve(&broken)).unwrap();
+        assert!(
+            (g.failure_strain.unwrap() - 1.1).abs() < 1e-12,
+            "{:?}",
+            g.failure_strain
+        );
     }
 
     #[test]
