@@ -575,3 +575,47 @@ fn single_job_restarts_from_a_checkpoint_and_reports_the_interruption() {
     assert!(fake.log("sbatch").is_empty() && fake.log("scancel").is_empty());
     assert!(text(&out.stdout).contains("interrupted by the time limit"));
 }
+
+#[test]
+fn the_psa_production_jobs_render_for_every_case() {
+    // With the check: every production case passes `lhmm-mpi --check` (the binary under
+    // test), and each job runs its own case into its own directory.
+    let dir = temp_dir("psa");
+    let out = Command::new(Path::new(ROOT).join("scripts/psa-study"))
+        .current_dir(ROOT)
+        .args(["--jobs"])
+        .arg(&dir)
+        .args(["--nodes", "2", "--account", "bsc99", "--binary", BIN])
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .expect("run scripts/psa-study");
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    for s in ["ad1", "ad2", "ad3", "ad4"] {
+        for kind in ["saos", "tensile"] {
+            let job = dir.join(format!("{s}-{kind}.sbatch"));
+            bash_n(&job);
+            let script = std::fs::read_to_string(&job).unwrap();
+            let case = format!("cases/psa/production/{s}-{kind}.toml");
+            assert!(script.contains(&case), "{} runs {case}", job.display());
+            assert!(script.contains(&format!("runs/{s}-{kind}")));
+            assert!(script.contains("#SBATCH --ntasks=224"), "{}", job.display());
+            // The tensile runs chain with checkpoints; SAOS is one job.
+            assert_eq!(
+                script.contains("--dependency=afterany"),
+                kind == "tensile",
+                "{}",
+                job.display()
+            );
+        }
+    }
+    // An option psa-study does not know and render-job refuses stops it with exit 2.
+    let bad = Command::new(Path::new(ROOT).join("scripts/psa-study"))
+        .current_dir(ROOT)
+        .args(["--jobs"])
+        .arg(dir.join("bad"))
+        .args(["--nodes", "2", "--bogus", "1", "--no-check"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2), "{}", text(&bad.stderr));
+}

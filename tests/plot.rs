@@ -298,7 +298,7 @@ fn runs() -> &'static Runs {
         std::fs::write(
             calibration.join("calibration.json"),
             format!(
-                r#"{{"fit": {{"C": {cc}, "a": {a}, "b": {b}}}, "chosen": {{"k_s": 80.0, "c_d": 3}}}}"#
+                r#"{{"fit": {{"c": {cc}, "a": {a}, "b": {b}}}, "chosen": {{"k_s": 80.0, "c_d": 3}}}}"#
             ),
         )
         .unwrap();
