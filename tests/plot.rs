@@ -84,6 +84,12 @@ fn s(p: &Path) -> &str {
 }
 
 /// A CSV file as columns by name.
+/// The stress a tensile figure plots: the load-cell average `stress_mean` where the table
+/// has it, else `stress`.
+fn plotted_stress(t: &HashMap<String, Vec<f64>>) -> &Vec<f64> {
+    t.get("stress_mean").unwrap_or(&t["stress"])
+}
+
 fn csv(path: &Path) -> HashMap<String, Vec<f64>> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
@@ -338,7 +344,7 @@ fn a_tensile_run_gets_stress_strain_width_and_stress_field_figures() {
     let f = figure(&r.tensile_a, "stress-strain");
     assert_eq!(run_labels(&f), ["tensile-a"]);
     assert_eq!(f["non_finite"], 0);
-    check_series(&f, "tensile-a", "stress", &t["strain"], &t["stress"]);
+    check_series(&f, "tensile-a", "stress", &t["strain"], plotted_stress(&t));
     let f = figure(&r.tensile_a, "width");
     check_series(
         &f,
@@ -608,7 +614,7 @@ fn several_tensile_runs_normalised_by_a_reference() {
             label,
             "stress",
             &scaled(&t["strain"], 0.4),
-            &scaled(&t["stress"], 2.5),
+            &scaled(plotted_stress(t), 2.5),
         );
     }
     check_series(
@@ -686,7 +692,7 @@ fn several_tensile_runs_normalised_by_a_reference() {
         "tensile-a",
         "stress",
         &a["strain"],
-        &scaled(&a["stress"], 3.0),
+        &scaled(plotted_stress(&a), 3.0),
     );
 
     // Two real films: stress-fields rows per run, colours by A's maximum pi_yy.
@@ -715,27 +721,24 @@ fn several_tensile_runs_normalised_by_a_reference() {
         );
     }
     let f = figure(&out3, "stress-strain");
-    // The reference's scales from its rows beyond strain 0; a peak at the first of them
-    // (the viscous start-up) makes eps* its largest strain.
-    let rows: Vec<usize> = (0..a["stress"].len())
-        .filter(|&i| a["strain"][i] > 0.0)
-        .collect();
-    let i = *rows
-        .iter()
-        .max_by(|&&i, &&j| a["stress"][i].total_cmp(&a["stress"][j]))
-        .unwrap();
-    let s_max = a["stress"][i];
-    let e_star = if i == rows[0] {
-        max(&a["strain"])
-    } else {
-        a["strain"][i]
-    };
+    // The reference's scales are its summary.json curve figures (the smoothed peak), the
+    // plotted stress its load-cell average.
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(r.tensile_a.join("summary.json")).unwrap())
+            .unwrap();
+    let curve = &summary["final"]["curve"];
+    let (s_max, e_star) = (
+        curve["peak_stress"].as_f64().unwrap(),
+        curve["strain_at_peak"].as_f64().unwrap(),
+    );
+    assert_eq!(f["scales"]["stress"].as_f64(), Some(s_max));
+    assert_eq!(f["scales"]["strain"].as_f64(), Some(e_star));
     check_series(
         &f,
         "tensile-b",
         "stress",
         &scaled(&b["strain"], e_star),
-        &scaled(&b["stress"], s_max),
+        &scaled(plotted_stress(&b), s_max),
     );
     figure(&out3, "width");
 }
