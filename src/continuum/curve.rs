@@ -43,7 +43,8 @@ pub struct CurveFigures {
     /// First strain at which stress (1 + strain)^2 has fallen to half its maximum (`None`:
     /// no failure in the run).
     pub failure_strain: Option<f64>,
-    /// Broken-bond fraction at the peak and at failure (the jump that goes with failure).
+    /// Broken-bond fraction at the peak (against `broken_at_failure`: the jump that goes
+    /// with failure).
     pub broken_at_peak: f64,
     /// Broken-bond fraction at failure (or at the end without failure).
     pub broken_at_failure: f64,
