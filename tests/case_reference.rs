@@ -130,6 +130,7 @@ fn full_case() -> Case {
             gamma_dot_max: Some(2.0),
             micro_gamma_dot_max: Some(4.0),
             realizations: 3,
+            filter_time: 0.25,
             fail_particle: Some(4),
             fail_time: 0.5,
         }),

@@ -444,15 +444,19 @@ fn newtonian_film_restarts_bit_for_bit_on_more_macro_ranks() {
 }
 
 #[test]
-fn micro_boxes_and_an_odd_final_strain_continue_bit_for_bit() {
+fn micro_boxes_a_stress_filter_and_an_odd_final_strain_continue_bit_for_bit() {
     // final_strain 0.15 is no exact multiple of sample_strain 0.025 in floating point; the
     // restart continues in the same directory (the way a job chain does), so the micro box
     // series of the workers continue their numbering and index from the files already there.
+    // The coupled stress is time-filtered: the filter's memory is the particles' stress, and
+    // the noise columns of the diagnostics continue from the saved tally.
     let boxes = [
         "--set",
         "output.micro_boxes=[0, 40]",
         "--set",
         "output.micro_box_every=0.1",
+        "--set",
+        "coupling.filter_time=0.03",
     ];
     let full = scratch("boxes-full");
     run_ok(2, &full, &boxes);

@@ -620,11 +620,21 @@ impl<const D: usize> ContinuumSystem<D> {
     /// Set the polymer stress of owned particles by global id (ids not owned here are
     /// ignored).
     pub fn set_polymer_stress(&mut self, stresses: impl IntoIterator<Item = (u64, Matrix<D>)>) {
-        let index: std::collections::HashMap<u64, usize> =
-            (0..self.n_owned).map(|i| (self.gid[i], i)).collect();
+        self.filter_polymer_stress(stresses, 1.0);
+    }
+
+    /// Move the polymer stress of owned particles by global id a fraction `w` in (0, 1]
+    /// towards the given stresses (an exponential time filter; `w` = 1 sets them exactly).
+    pub fn filter_polymer_stress(
+        &mut self,
+        stresses: impl IntoIterator<Item = (u64, Matrix<D>)>,
+        w: f64,
+    ) {
+        let index = self.owned_index();
         for (id, pi) in stresses {
             if let Some(&i) = index.get(&id) {
-                self.polymer_stress[i] = pi;
+                let old = &mut self.polymer_stress[i];
+                *old = crate::coupling::filter_step(old, &pi, w);
             }
         }
     }
@@ -632,13 +642,17 @@ impl<const D: usize> ContinuumSystem<D> {
     /// Set the micro broken-bond fraction of owned particles by global id (ids not owned
     /// here are ignored).
     pub fn set_broken_fraction(&mut self, fractions: impl IntoIterator<Item = (u64, f64)>) {
-        let index: std::collections::HashMap<u64, usize> =
-            (0..self.n_owned).map(|i| (self.gid[i], i)).collect();
+        let index = self.owned_index();
         for (id, f) in fractions {
             if let Some(&i) = index.get(&id) {
                 self.broken_fraction[i] = f;
             }
         }
+    }
+
+    /// Local index of each owned particle by global id.
+    fn owned_index(&self) -> std::collections::HashMap<u64, usize> {
+        (0..self.n_owned).map(|i| (self.gid[i], i)).collect()
     }
 
     /// Turn a rank-local outcome into one every rank shares: if any rank failed, all fail

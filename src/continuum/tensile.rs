@@ -187,6 +187,14 @@ pub struct Sample {
     pub width_ratio: f64,
     /// Broken bonds / initial bonds (0: no micro model).
     pub broken_bond_fraction: f64,
+    /// RMS over the film of the coupled polymer stress |pi| of the last coupling interval
+    /// (0: no micro model) [pressure].
+    #[serde(default)]
+    pub polymer_stress_rms: f64,
+    /// RMS over the film of its standard error |e| over that interval, the micro noise
+    /// before any time filter (0: deterministic or no micro model) [pressure].
+    #[serde(default)]
+    pub polymer_noise_rms: f64,
     /// Planar-extension estimate 4 (eta + eta_p) (V/L) (d/d0) [pressure].
     pub stress_estimate: f64,
     /// Sum of particle volumes 1/d_i over d0 L0.
@@ -540,6 +548,8 @@ impl<const D: usize> Film<D> {
             stress_mean: self.stress(),
             width_ratio,
             broken_bond_fraction: 0.0,
+            polymer_stress_rms: 0.0,
+            polymer_noise_rms: 0.0,
             stress_estimate: self.estimate(width_ratio),
             area_volume: volume / area0,
             mid_stretch,
@@ -631,6 +641,11 @@ pub trait PolymerSource<const D: usize> {
     /// Mean broken-bond fraction of the micro simulations at the last update (0 without).
     fn broken_fraction(&self) -> f64 {
         0.0
+    }
+    /// RMS over the film of the polymer stress and of its standard error at the last
+    /// update (zeros without micro simulations).
+    fn noise(&self) -> [f64; 2] {
+        [0.0; 2]
     }
 }
 
@@ -871,6 +886,7 @@ pub fn run_film_from<const D: usize>(
         pr.stepping_seconds += loop_start.elapsed().as_secs_f64();
         let mut s = film.measure(&pr.clump);
         s.broken_bond_fraction = source.broken_fraction();
+        [s.polymer_stress_rms, s.polymer_noise_rms] = source.noise();
         if s.min_width_particles < NECK_PARTICLES && pr.resolution_limited_from.is_none() {
             log::warn!(
                 "tensile: at strain {:.3} the narrowest part of the film is {:.1} particle \

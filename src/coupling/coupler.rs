@@ -30,6 +30,11 @@ pub struct Coupler<const D: usize> {
     pub stop_flag: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Whether a worker reported [`SIGNALLED`] (macro ranks).
     signalled: bool,
+    /// Weight w of the exponential filter on the coupled stress (1: off), see
+    /// [`Self::set_filter_time`].
+    filter_weight: f64,
+    /// The filter's time constant tau_f (0: off) [time].
+    filter_time: f64,
 }
 
 /// The coupling's own progress, saved in checkpoints.
@@ -61,7 +66,38 @@ impl<const D: usize> Coupler<D> {
             bytes_sent: 0,
             stop_flag: None,
             signalled: false,
+            filter_weight: 1.0,
+            filter_time: 0.0,
         }
+    }
+
+    /// Filter the coupled stress in time with constant `tau_f` [time] (0: off): each
+    /// interval the macro stress moves by w = 1 - exp(-span/tau_f) towards the new micro
+    /// average (`coupling.filter_time`).
+    pub fn set_filter_time(&mut self, tau_f: f64) {
+        self.filter_time = tau_f;
+        self.filter_weight = super::filter_weight(self.span, tau_f);
+    }
+
+    /// The filter weight of the interval just exchanged: 1 for the first (the filter starts
+    /// from the first micro average, not from zero) and when the filter is off.
+    pub fn filter_weight(&self) -> f64 {
+        if self.intervals <= 1 {
+            1.0
+        } else {
+            self.filter_weight
+        }
+    }
+
+    /// The filter's time constant tau_f (0: off) [time].
+    pub fn filter_time(&self) -> f64 {
+        self.filter_time
+    }
+
+    /// Factor w/(2 - w) by which the filter reduces the variance of noise that is
+    /// independent from interval to interval (1: off).
+    pub fn filter_variance_factor(&self) -> f64 {
+        super::filter_variance_factor(self.filter_weight)
     }
 
     /// The progress to save.

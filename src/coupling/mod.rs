@@ -43,9 +43,91 @@ impl Scaling {
     }
 }
 
+/// Weight w = 1 - exp(-span/tau_f) of the exponential time filter on the coupled stress
+/// (`coupling.filter_time` = tau_f; 1, no filtering, for tau_f = 0).
+pub fn filter_weight(span: f64, tau_f: f64) -> f64 {
+    if tau_f > 0.0 {
+        1.0 - (-span / tau_f).exp()
+    } else {
+        1.0
+    }
+}
+
+/// One filter step: `old` moved the fraction `w` towards `new` (exactly `new` for w = 1).
+pub fn filter_step<const D: usize>(old: &Matrix<D>, new: &Matrix<D>, w: f64) -> Matrix<D> {
+    if w >= 1.0 {
+        *new
+    } else {
+        old + (new - old) * w
+    }
+}
+
+/// How far the filtered stress lags a steady ramp: span (1 - w)/w [time], which is
+/// tau_f - span/2 + O(span^2/tau_f).
+pub fn filter_lag(span: f64, w: f64) -> f64 {
+    span * (1.0 - w) / w
+}
+
+/// Factor w/(2 - w) by which the filter reduces the variance of noise independent from
+/// interval to interval.
+pub fn filter_variance_factor(w: f64) -> f64 {
+    w / (2.0 - w)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn run_filter(w: f64, input: impl Iterator<Item = f64>) -> Vec<f64> {
+        let mut f = None;
+        input
+            .map(|x| {
+                let m = Matrix::<2>::from_element(x);
+                let y = f.map_or(m, |old: Matrix<2>| filter_step(&old, &m, w));
+                f = Some(y);
+                y[(0, 1)]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_filter_reduces_white_noise_variance_by_w_over_2_minus_w() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let n = 200_000;
+        let noise: Vec<f64> = (0..n).map(|_| rng.random::<f64>() - 0.5).collect();
+        for tau_f in [0.02, 0.05, 0.2] {
+            let w = filter_weight(0.01, tau_f);
+            let y = run_filter(w, noise.iter().copied());
+            let var = |v: &[f64]| {
+                let m = v.iter().sum::<f64>() / v.len() as f64;
+                v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64
+            };
+            let ratio = var(&y[1000..]) / var(&noise);
+            let expect = filter_variance_factor(w);
+            // Relative sampling error of a variance from n/(correlation length) samples.
+            let tol = 5.0 * (2.0 * tau_f / 0.01 / n as f64).sqrt();
+            assert!(
+                (ratio / expect - 1.0).abs() < tol,
+                "tau_f {tau_f}: variance ratio {ratio} against {expect}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_filter_lags_a_ramp_by_its_lag_and_is_exact_when_off() {
+        let (span, tau_f) = (0.01, 0.05);
+        let w = filter_weight(span, tau_f);
+        let y = run_filter(w, (0..2000).map(|n| 3.0 * n as f64 * span));
+        // Steady state: y_n = 3 (t_n - lag).
+        let t = 1999.0 * span;
+        let lag = t - y[1999] / 3.0;
+        assert!((lag - filter_lag(span, w)).abs() < 1e-9, "lag {lag}");
+        assert!((filter_lag(span, w) - (tau_f - span / 2.0)).abs() < span * span / tau_f);
+        // Off: bit-identical to the input.
+        let x: Vec<f64> = (0..10).map(|n| (n as f64).sin()).collect();
+        assert_eq!(run_filter(filter_weight(span, 0.0), x.iter().copied()), x);
+    }
 
     #[test]
     fn a_newtonian_micro_gives_alpha_times_its_viscosity() {

@@ -837,6 +837,15 @@ pub const KEYS: &[KeyDoc] = &[
         "Independent network realizations assigned at random to the macro particles.",
     ),
     key(
+        "coupling.filter_time",
+        Float,
+        Some("0.0"),
+        ">= 0; 0 is off",
+        "Time constant tau_f of the exponential filter on the coupled polymer stress [time]: \
+         the variance of the micro noise falls by w/(2 - w), w = 1 - exp(-t_coupling/tau_f), \
+         and the stress lags a ramp by tau_f.",
+    ),
+    key(
         "coupling.fail_particle",
         UInt,
         None,

@@ -591,6 +591,7 @@ impl Case {
         }
         in_range("coupling.realizations", c.realizations, 1, 1000)?;
         non_negative("coupling.fail_time", c.fail_time)?;
+        non_negative("coupling.filter_time", c.filter_time)?;
         self.coupling_scaling().map(|_| ())
     }
 

@@ -247,6 +247,7 @@ pub fn coupler<const D: usize>(
         });
     }
     let mut coupler = Coupler::new(roles_transport, placement, batch, span, 0.0);
+    coupler.set_filter_time(case.coupling.as_ref().map_or(0.0, |c| c.filter_time));
     if let Some((_, st)) = restart {
         coupler.resume(st.coupling);
     }
@@ -284,12 +285,82 @@ fn restored_models<const D: usize>(
 }
 
 /// The coupled polymer source's progress in a checkpoint.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct CoupledState {
     /// The coupling's counters.
     pub coupling: CouplingState,
     /// Mean broken-bond fraction at the last update.
     pub broken: f64,
+    /// The noise of the coupled stress so far.
+    #[serde(default)]
+    pub noise: NoiseTally,
+}
+
+/// The signal and noise of the coupled polymer stress. The micro boxes take few steps per
+/// interval (often one), so the noise is measured as the macro sees it: from one interval's
+/// micro average to the next, e_i^2 = |pi_i(n) - pi_i(n-1)|^2 / 2, which is the variance of
+/// interval-to-interval independent noise on a signal that changes slowly over an interval
+/// (the drift adds (dpi/dt t_coupling)^2 / 2). Norms are Frobenius norms, RMS over the film.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct NoiseTally {
+    /// RMS |pi| and RMS e over the film at the last interval (e = 0 at the first) [pressure].
+    pub last: [f64; 2],
+    /// Sums over the intervals after the first of the film's mean |pi|^2 and mean e^2
+    /// [pressure^2].
+    pub sums: [f64; 2],
+    /// Intervals summed.
+    pub intervals: u64,
+    /// The raw stresses of the last interval: (id, pi column-major) per micro simulation,
+    /// in id order.
+    pub previous: Vec<f64>,
+}
+
+impl NoiseTally {
+    /// Add one interval from the rows (id, pi column-major) of every micro simulation, in
+    /// id order.
+    fn add(&mut self, rows: &[&[f64]]) {
+        let n = rows.len().max(1) as f64;
+        let s2 = rows.iter().map(|r| sq(&r[1..])).sum::<f64>() / n;
+        let width = rows.first().map_or(1, |r| r.len());
+        let prev: Vec<&[f64]> = self.previous.chunks_exact(width).collect();
+        let same = prev.len() == rows.len() && prev.iter().zip(rows).all(|(p, r)| p[0] == r[0]);
+        self.last = [s2.sqrt(), 0.0];
+        if same && !rows.is_empty() {
+            let e2 = prev
+                .iter()
+                .zip(rows)
+                .map(|(p, r)| {
+                    let d: Vec<f64> = p[1..].iter().zip(&r[1..]).map(|(a, b)| b - a).collect();
+                    sq(&d) / 2.0
+                })
+                .sum::<f64>()
+                / n;
+            self.last[1] = e2.sqrt();
+            self.sums[0] += s2;
+            self.sums[1] += e2;
+            self.intervals += 1;
+        }
+        self.previous = rows.concat();
+    }
+
+    /// The run's figures: RMS signal and noise over the intervals, their ratio (the
+    /// signal-to-noise ratio of the coupled stress per interval; null without noise), and
+    /// the ratio after a time filter that reduces the variance of independent noise by
+    /// `variance_factor`.
+    pub fn summary(&self, filter_time: f64, variance_factor: f64) -> serde_json::Value {
+        let n = self.intervals.max(1) as f64;
+        let (s, e) = ((self.sums[0] / n).sqrt(), (self.sums[1] / n).sqrt());
+        let snr = (e > 0.0).then(|| s / e);
+        serde_json::json!({
+            "intervals": self.intervals,
+            "stress_rms": s,
+            "noise_rms": e,
+            "snr": snr,
+            "filter_time": filter_time,
+            "filter_variance_factor": variance_factor,
+            "snr_filtered": snr.map(|r| r / variance_factor.sqrt()),
+        })
+    }
 }
 
 impl CoupledState {
@@ -298,6 +369,11 @@ impl CoupledState {
         serde_json::from_str(text)
             .map_err(|e| crate::Error::Io(format!("checkpoint: unreadable coupling progress: {e}")))
     }
+}
+
+/// Sum of squares.
+fn sq(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum()
 }
 
 /// The realization (template) of macro particle `id`: drawn at random, keyed by the case
@@ -386,7 +462,8 @@ pub struct MacroRun {
 
 /// One coupling interval on a macro rank: the owned fluid particles' corrected velocity
 /// gradients out, their micro simulations advanced, the polymer stresses set for the
-/// interval. Returns the answers (sorted by id). Collective over the world.
+/// interval (through the coupling's time filter, if any). Returns the answers (sorted by
+/// id), with the raw micro stresses. Collective over the world.
 fn exchange_interval<const D: usize>(
     sys: &mut ContinuumSystem<D>,
     coupler: &mut Coupler<D>,
@@ -394,7 +471,10 @@ fn exchange_interval<const D: usize>(
     let (g, _) = sys.velocity_gradients(&GradientOptions::default());
     let grads: Vec<_> = sys.owned_fluid().map(|i| (sys.gid[i], g[i])).collect();
     let answers = coupler.exchange(&grads)?;
-    sys.set_polymer_stress(answers.iter().map(|a| (a.id, a.stress)));
+    sys.filter_polymer_stress(
+        answers.iter().map(|a| (a.id, a.stress)),
+        coupler.filter_weight(),
+    );
     sys.set_broken_fraction(answers.iter().map(|a| (a.id, a.broken_fraction)));
     Ok(answers)
 }
@@ -473,6 +553,7 @@ fn drive_inner<const D: usize>(
 pub struct CoupledPolymer<'a, const D: usize> {
     coupler: &'a mut Coupler<D>,
     broken: f64,
+    noise: NoiseTally,
     started: Instant,
 }
 
@@ -482,6 +563,7 @@ impl<'a, const D: usize> CoupledPolymer<'a, D> {
         CoupledPolymer {
             coupler,
             broken: 0.0,
+            noise: NoiseTally::default(),
             started: Instant::now(),
         }
     }
@@ -500,6 +582,13 @@ impl<'a, const D: usize> CoupledPolymer<'a, D> {
                 / self.coupler.intervals().max(1) as f64,
         }
     }
+
+    /// The noise of the coupled stress over the run (see [`NoiseTally::summary`]).
+    pub fn noise_summary(&self) -> serde_json::Value {
+        let c = &self.coupler;
+        self.noise
+            .summary(c.filter_time(), c.filter_variance_factor())
+    }
 }
 
 impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
@@ -511,15 +600,30 @@ impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
         let sys = &mut film.system;
         let answers = exchange_interval(sys, self.coupler)?;
         // Mean broken fraction over all micro simulations, summed in id order.
+        // and the noise of the coupled stress (from the raw micro averages).
         let local: Vec<f64> = answers
             .iter()
-            .flat_map(|a| [a.id as f64, a.broken_fraction])
+            .flat_map(|a| {
+                std::iter::once(a.id as f64)
+                    .chain([a.broken_fraction])
+                    .chain(a.stress.iter().copied())
+            })
             .collect();
         let all = sys.comm().all_gather(&local);
-        let mut rows: Vec<&[f64]> = all.chunks_exact(2).collect();
+        let mut rows: Vec<&[f64]> = all.chunks_exact(2 + D * D).collect();
         rows.sort_by(|a, b| a[0].total_cmp(&b[0]));
         let n = rows.len().max(1) as f64;
         self.broken = rows.iter().map(|r| r[1]).sum::<f64>() / n;
+        let stresses: Vec<Vec<f64>> = rows
+            .iter()
+            .map(|r| {
+                std::iter::once(r[0])
+                    .chain(r[2..].iter().copied())
+                    .collect()
+            })
+            .collect();
+        self.noise
+            .add(&stresses.iter().map(|r| &r[..]).collect::<Vec<_>>());
         Ok(())
     }
 
@@ -527,18 +631,25 @@ impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
         self.broken
     }
 
+    fn noise(&self) -> [f64; 2] {
+        self.noise.last
+    }
+
     fn checkpoint(&mut self, step: u64) -> Result<(crate::io::checkpoint::MicroStates, String)> {
         self.coupler.begin_checkpoint(step)?;
         let state = CoupledState {
             coupling: self.coupler.state(),
             broken: self.broken,
+            noise: self.noise.clone(),
         };
         let text = serde_json::to_string(&state).map_err(|e| crate::Error::Io(e.to_string()))?;
         Ok((self.coupler.batch().states(), text))
     }
 
     fn resume(&mut self, state: &str) -> Result<()> {
-        self.broken = CoupledState::parse(state)?.broken;
+        let st = CoupledState::parse(state)?;
+        self.broken = st.broken;
+        self.noise = st.noise;
         Ok(())
     }
 
@@ -557,4 +668,46 @@ pub fn roles(case: &Case, world: &World, n_macro: usize) -> Result<Roles> {
         );
     }
     world.roles(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_noise_tally_recovers_the_noise_of_a_slow_signal() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        // 50 particles, 2 x 2 stresses: a slow ramp plus uniform noise of standard
+        // deviation sigma per component, so |e|^2 has mean 4 sigma^2.
+        let sigma = 0.3 / 12f64.sqrt();
+        let mut tally = NoiseTally::default();
+        for n in 0..400 {
+            let rows: Vec<Vec<f64>> = (0..50)
+                .map(|id| {
+                    let signal = 1.0 + 1e-3 * n as f64;
+                    std::iter::once(id as f64)
+                        .chain((0..4).map(|_| signal + 0.3 * (rng.random::<f64>() - 0.5)))
+                        .collect()
+                })
+                .collect();
+            tally.add(&rows.iter().map(|r| &r[..]).collect::<Vec<_>>());
+        }
+        let s = tally.summary(0.0, 1.0);
+        assert_eq!(s["intervals"], 399, "the first interval has no predecessor");
+        let noise = s["noise_rms"].as_f64().unwrap();
+        assert!((noise / (2.0 * sigma) - 1.0).abs() < 0.02, "noise {noise}");
+        let snr = s["snr"].as_f64().unwrap();
+        let expect = (4.0f64 * (1.2f64.powi(2) + sigma * sigma)).sqrt() / (2.0 * sigma);
+        assert!(
+            (snr / expect - 1.0).abs() < 0.05,
+            "snr {snr} against about {expect}"
+        );
+        // A noise-free model has no signal-to-noise ratio, not an infinite one.
+        let mut quiet = NoiseTally::default();
+        for _ in 0..3 {
+            quiet.add(&[&[0.0, 1.0, 0.0, 0.0, 1.0]]);
+        }
+        assert!(quiet.summary(0.0, 1.0)["snr"].is_null());
+    }
 }

@@ -223,10 +223,12 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
         restart.as_ref().zip(state),
     );
     let costs = source.costs();
+    let source_noise = source.noise_summary();
     // A stop on a signal is a clean end for the workers.
     coupler.finish(r.is_ok() || matches!(r, Err(crate::Error::Interrupted(_))));
     let mut v = r?;
     v["coupling"] = serde_json::json!(costs);
+    v["coupling_noise"] = source_noise;
     Ok(writes.then_some(v))
 }
 
@@ -288,6 +290,8 @@ impl Files {
             s.min_pair_distance,
             s.density_range[0],
             s.density_range[1],
+            s.polymer_stress_rms,
+            s.polymer_noise_rms,
         ])
     }
 }
@@ -529,6 +533,8 @@ fn one(
                     "min_pair_distance",
                     "density_min",
                     "density_max",
+                    "polymer_stress_rms",
+                    "polymer_noise_rms",
                 ],
             )?,
         })
