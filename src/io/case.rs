@@ -210,10 +210,10 @@ pub struct CouplingSpec {
     /// Independent network realizations assigned at random to the macro particles.
     #[serde(default = "default_realizations")]
     pub realizations: usize,
-    /// Time constant tau_f of the exponential filter on the coupled polymer stress [time]
-    /// (0: off). Each interval the stress moves by w = 1 - exp(-t_coupling/tau_f) towards
-    /// the new micro average: white noise of the averages is reduced in variance by
-    /// w/(2 - w), and the filtered stress lags a steady ramp by tau_f.
+    /// Time constant tau_f of the exponential filter on the coupled polymer stress [time] (0: off):
+    /// each interval the stress moves by w = 1 - exp(-t_coupling/tau_f) towards the new micro
+    /// average, which cuts the variance of independent noise by w/(2 - w) and makes the stress lag
+    /// a ramp by about tau_f - t_coupling/2.
     #[serde(default)]
     pub filter_time: f64,
     /// For testing the failure path: the micro simulation of this macro particle fails.

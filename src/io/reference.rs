@@ -841,9 +841,10 @@ pub const KEYS: &[KeyDoc] = &[
         Float,
         Some("0.0"),
         ">= 0; 0 is off",
-        "Time constant tau_f of the exponential filter on the coupled polymer stress [time]: \
-         the variance of the micro noise falls by w/(2 - w), w = 1 - exp(-t_coupling/tau_f), \
-         and the stress lags a ramp by tau_f.",
+        "Time constant tau_f of the exponential filter on the coupled polymer stress [time] \
+         (0: off): each interval the stress moves by w = 1 - exp(-t_coupling/tau_f) towards \
+         the new micro average, which cuts the variance of independent noise by w/(2 - w) and \
+         makes the stress lag a ramp by about tau_f - t_coupling/2.",
     ),
     key(
         "coupling.fail_particle",
