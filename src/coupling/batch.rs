@@ -1,8 +1,9 @@
 //! A worker's micro simulations and the wire format of one interval.
 //!
 //! Request from a macro rank: `[status, (id, L_11 .. L_DD)*]` with L the macro velocity
-//! gradient (column-major). Reply: `[status, (id, pi_11 .. pi_DD, broken_fraction)*]` with pi
-//! the macro polymer stress alpha tau_m <pi'> (already scaled).
+//! gradient (column-major). Reply: `[status, cost, (id, pi_11 .. pi_DD, broken_fraction)*]`
+//! with cost the worker's micro particle-steps so far and pi the macro polymer stress
+//! alpha tau_m <pi'> (already scaled).
 
 use super::transport::{CHECKPOINT, FAILED, GO, STOP};
 use super::Scaling;
@@ -67,11 +68,13 @@ pub struct Answer<const D: usize> {
     pub broken_fraction: f64,
 }
 
-/// Unpack a reply: its status and answers.
-pub fn unpack_reply<const D: usize>(buf: &[f64]) -> (f64, Vec<Answer<D>>) {
+/// Unpack a reply: its status, the worker's micro particle-steps so far (0 in replies
+/// other than [`GO`]) and the answers.
+pub fn unpack_reply<const D: usize>(buf: &[f64]) -> (f64, u64, Vec<Answer<D>>) {
     let status = buf.first().copied().unwrap_or(FAILED);
+    let cost = buf.get(1).copied().unwrap_or(0.0) as u64;
     let answers = buf
-        .get(1..)
+        .get(2..)
         .unwrap_or(&[])
         .chunks_exact(2 + D * D)
         .map(|c| Answer {
@@ -80,7 +83,7 @@ pub fn unpack_reply<const D: usize>(buf: &[f64]) -> (f64, Vec<Answer<D>>) {
             broken_fraction: c[1 + D * D],
         })
         .collect();
-    (status, answers)
+    (status, cost, answers)
 }
 
 /// The micro simulations held by one worker, by macro particle id.
@@ -169,7 +172,7 @@ impl<const D: usize> MicroBatch<D> {
         let start = Instant::now();
         let mut replies = Vec::with_capacity(requests.len());
         for req in &requests {
-            let mut out = vec![GO];
+            let mut out = vec![GO, 0.0];
             for rec in req[1..].chunks_exact(1 + D * D) {
                 let id = rec[0] as u64;
                 let l = Matrix::<D>::from_column_slice(&rec[1..]);
@@ -199,6 +202,8 @@ impl<const D: usize> MicroBatch<D> {
         if self.failed.is_some() {
             return (vec![vec![FAILED]; requests.len()], Outcome::Go);
         }
+        let cost = self.cost() as f64;
+        replies.iter_mut().for_each(|r| r[1] = cost);
         (replies, Outcome::Go)
     }
 

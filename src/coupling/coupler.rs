@@ -25,6 +25,8 @@ pub struct Coupler<const D: usize> {
     pub wait_seconds: f64,
     /// Bytes sent in requests by this rank (macro ranks), all intervals.
     pub bytes_sent: u64,
+    /// Micro particle-steps so far of each worker, from its last reply (macro ranks).
+    worker_costs: Vec<u64>,
     /// Raised (by a signal handler) when this rank is asked to stop; a worker reports it
     /// in its replies ([`SIGNALLED`]).
     pub stop_flag: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
@@ -64,6 +66,7 @@ impl<const D: usize> Coupler<D> {
             intervals: 0,
             wait_seconds: 0.0,
             bytes_sent: 0,
+            worker_costs: Vec::new(),
             stop_flag: None,
             signalled: false,
             filter_weight: 1.0,
@@ -134,6 +137,11 @@ impl<const D: usize> Coupler<D> {
         self.intervals
     }
 
+    /// Micro particle-steps of all workers so far (macro ranks; as of the last interval).
+    pub fn micro_cost(&self) -> u64 {
+        self.worker_costs.iter().sum()
+    }
+
     /// This rank's micro simulations.
     pub fn batch(&self) -> &MicroBatch<D> {
         &self.batch
@@ -188,8 +196,11 @@ impl<const D: usize> Coupler<D> {
         self.intervals += 1;
         let mut answers = Vec::with_capacity(grads.len());
         let mut failed = Vec::new();
-        for (w, rep) in replies.unwrap_or_default().iter().enumerate() {
-            let (status, a) = unpack_reply::<D>(rep);
+        let replies = replies.unwrap_or_default();
+        self.worker_costs.resize(replies.len(), 0);
+        for (w, rep) in replies.iter().enumerate() {
+            let (status, cost, a) = unpack_reply::<D>(rep);
+            self.worker_costs[w] = cost;
             if status == SIGNALLED {
                 self.signalled = true;
             } else if status != GO {

@@ -458,6 +458,9 @@ pub struct MacroRun {
     pub wait_seconds: f64,
     /// Gradient bytes this rank sent per interval (mean).
     pub bytes_per_interval: f64,
+    /// Particle-steps of all micro simulations on all workers.
+    #[serde(default)]
+    pub micro_particle_steps: u64,
 }
 
 /// One coupling interval on a macro rank: the owned fluid particles' corrected velocity
@@ -544,6 +547,7 @@ fn drive_inner<const D: usize>(
     run.micro_seconds = coupler.batch().busy_seconds;
     run.wait_seconds = coupler.wait_seconds;
     run.bytes_per_interval = coupler.bytes_sent as f64 / run.intervals.max(1) as f64;
+    run.micro_particle_steps = coupler.micro_cost();
     Ok(run)
 }
 
@@ -580,6 +584,7 @@ impl<'a, const D: usize> CoupledPolymer<'a, D> {
             wait_seconds: wait,
             bytes_per_interval: self.coupler.bytes_sent as f64
                 / self.coupler.intervals().max(1) as f64,
+            micro_particle_steps: self.coupler.micro_cost(),
         }
     }
 

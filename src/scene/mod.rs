@@ -235,7 +235,11 @@ fn write_scene_summary(
     fin: serde_json::Value,
 ) -> Result<()> {
     let wall = start.elapsed().as_secs_f64();
-    let cost = fin["cost_particle_steps"].as_f64();
+    // Macro particle-steps plus those of the micro simulations of a coupled run.
+    let micro = fin["coupling"]["micro_particle_steps"]
+        .as_f64()
+        .unwrap_or(0.0);
+    let cost = fin["cost_particle_steps"].as_f64().map(|c| c + micro);
     let summary = json!({
         "scene": format!("{:?}", case.scene).to_lowercase(),
         "version": env!("CARGO_PKG_VERSION"),
