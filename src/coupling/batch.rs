@@ -181,7 +181,7 @@ impl<const D: usize> MicroBatch<D> {
                     }
                     Err(e) => {
                         let e = Error::numerics(format!(
-                            "micro simulation of macro particle {id} on rank {} at t = {time}: {e}",
+                            "micro simulation of macro particle {id} on rank {} at t = {time:.6}: {e}",
                             self.rank
                         ));
                         log::error!("{e}");

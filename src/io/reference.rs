@@ -283,7 +283,7 @@ pub const KEYS: &[KeyDoc] = &[
     required(
         "box.cells",
         UIntArray,
-        "D entries, each >= 1; cells[k] x spacing >= 2 h",
+        "D entries, each >= 1; cells[k] x spacing >= 2 h, and >= sqrt(5) h where the box is sheared (shear, saos, calibrate, coupled network boxes)",
         "Lattice cells along each axis (D entries). Particle count N = product.",
     ),
     key(

@@ -369,6 +369,7 @@ impl Case {
         self.validate_sdpd()?;
         self.validate_time()?;
         self.validate_flow()?;
+        self.validate_sheared_box()?;
         self.validate_scene()?;
         if let Some(m) = &self.micro {
             self.validate_micro(m)?;
@@ -791,6 +792,58 @@ impl Case {
                     ),
                 ));
             }
+        }
+        Ok(())
+    }
+
+    /// A sheared periodic cell is remapped once its tilt passes half an edge, so between
+    /// remaps its thinnest width falls to 2/sqrt(5) of its smallest edge: that width must
+    /// still hold two cutoffs, else the run would stop at the first tilt (box.cells just above
+    /// 2 h). Applies where an SDPD box is sheared: scene `shear` with a shearing gradient,
+    /// `saos`, `calibrate`, and the network boxes of the coupled scenes.
+    fn validate_sheared_box(&self) -> Result<()> {
+        let network = self.micro.as_ref().map(|m| m.model);
+        let has_box = matches!(network, None | Some(ModelKind::Network));
+        let sheared = match self.scene {
+            SceneKind::Shear => {
+                let f = &self.flow;
+                let off = |g: &Vec<Vec<f64>>| {
+                    g.iter()
+                        .enumerate()
+                        .any(|(r, row)| row.iter().enumerate().any(|(c, &v)| r != c && v != 0.0))
+                };
+                f.shear_rate.is_some_and(|r| r != 0.0)
+                    || f.gradient.as_ref().is_some_and(off)
+                    || f.segments.iter().any(|s| off(&s.gradient))
+            }
+            SceneKind::Saos | SceneKind::Calibrate => true,
+            SceneKind::Tensile | SceneKind::Channel => network == Some(ModelKind::Network),
+            _ => false,
+        };
+        if !(has_box && sheared) {
+            return Ok(());
+        }
+        let b = &self.box_;
+        let edge = b
+            .cells
+            .iter()
+            .map(|&n| n as f64 * b.spacing)
+            .fold(f64::INFINITY, f64::min);
+        let need = 5f64.sqrt() * self.sdpd.h;
+        if edge < need {
+            return Err(Error::case(
+                "box.cells",
+                format!(
+                    "the box's smallest edge {edge} (box.cells {:?} x spacing {}) is too small \
+                     for a sheared cell: remapped at a tilt of half an edge, its thinnest width \
+                     falls to 2/sqrt(5) of the edge = {:.4}, under 2 cutoffs (2 h = {}); it must \
+                     be at least sqrt(5) h = {need:.4}: increase box.cells or decrease sdpd.h",
+                    b.cells,
+                    b.spacing,
+                    2.0 * edge / 5f64.sqrt(),
+                    2.0 * self.sdpd.h
+                ),
+            ));
         }
         Ok(())
     }

@@ -166,7 +166,8 @@ impl<const D: usize> Cell<D> {
             return Err(Error::numerics(format!(
                 "periodic cell thinner than twice the cutoff: thinnest width {w:.4} < 2 h = {:.4} \
                  at time {time:.4}, Hencky strain {:.4} ({} remaps so far); no lattice remap can \
-                 widen it (sustained extension). Use a larger box, a lower strain rate or a \
+                 widen it (sustained extension). Use a larger box (box.cells), a lower strain \
+                 rate (flow.*, or tensile.pull_speed / coupling.tau_m for coupled boxes) or a \
                  shorter run",
                 2.0 * rc,
                 self.hencky_strain(),

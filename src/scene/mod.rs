@@ -282,11 +282,13 @@ fn write_summary(
         "mean_kinetic_temperature": t,
         "kinetic_temperature_stderr": t_err,
         "kbt": kbt,
-        "temperature_relative_error": if kbt > 0.0 { (t - kbt) / kbt } else { f64::NAN },
         "momentum_drift": rs.iter().map(|r| r.momentum_drift).fold(0.0, f64::max),
         "remaps": rs[0].remaps,
         "hencky_strain": rs[0].hencky_strain,
     });
+    if kbt > 0.0 {
+        fin["temperature_relative_error"] = json!((t - kbt) / kbt);
+    }
     if case.scene == SceneKind::Shear {
         let d = case.dim;
         let n = d * d;

@@ -7,6 +7,7 @@
 use super::setup::{self, Schedule};
 use crate::io::output::{replica_file, Csv};
 use crate::io::Case;
+use crate::micro::cell::Vector;
 use crate::micro::registry;
 use crate::micro::stress::batch_mean_stderr;
 use crate::parallel::World;
@@ -63,11 +64,9 @@ fn summarize(case: &Case, rs: &[ModelShear]) -> serde_json::Value {
     } else {
         rs[0].sxy_err
     };
-    serde_json::json!({
+    let mut v = serde_json::json!({
         "sxy": sxy,
         "sxy_stderr": err,
-        "polymer_viscosity": sxy / rate,
-        "polymer_viscosity_stderr": err / rate,
         "shear_rate": rate,
         "n1": rs.iter().map(|r| r.n1).sum::<f64>() / n,
         "broken_bond_fraction": rs.iter().map(|r| r.broken_bond_fraction).sum::<f64>() / n,
@@ -75,7 +74,13 @@ fn summarize(case: &Case, rs: &[ModelShear]) -> serde_json::Value {
         "dynamics_particle_steps_per_second": rs.iter().map(|r| r.cost as f64).sum::<f64>()
             / rs.iter().map(|r| r.wall_seconds).sum::<f64>(),
         "replica_results": rs,
-    })
+    });
+    // Without flow there is no viscosity (sxy/0 would be written as a NaN).
+    if rate > 0.0 {
+        v["polymer_viscosity"] = serde_json::json!(sxy / rate);
+        v["polymer_viscosity_stderr"] = serde_json::json!(err / rate);
+    }
+    v
 }
 
 fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> {
@@ -96,6 +101,12 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
         cols.extend(["szz", "sxz", "syz"]);
     }
     cols.extend(["sxy_err", "broken_bond_fraction"]);
+    // Models with particles also log their kinetic temperature and momentum, so a run at an
+    // extreme can be checked for bounded energy and momentum.
+    let particles = model.snapshot().is_some();
+    if particles {
+        cols.extend(["kinetic_temperature", "momentum"]);
+    }
     let mut csv = Csv::create(&out.join(replica_file("stress", r)), &cols)?;
     let c0 = model.cost();
     let clock = std::time::Instant::now();
@@ -112,6 +123,9 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
             row.extend([m[(2, 2)], m[(0, 2)], m[(1, 2)]]);
         }
         row.extend([avg.stderr[(0, 1)], model.broken_bond_fraction()]);
+        if let Some(snap) = particles.then(|| model.snapshot()).flatten() {
+            row.extend(temperature_momentum(&snap.velocity, case.sdpd.mass));
+        }
         csv.row(&row)?;
         if t - 0.5 * h >= case.time.t_average_from {
             sxy.push(m[(0, 1)]);
@@ -137,4 +151,13 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
         }),
         broken_bond_fraction: model.broken_bond_fraction(),
     })
+}
+
+/// Kinetic temperature sum m u^2 / (D (N - 1)) and |sum m u| of equal-mass particles with
+/// peculiar velocities `vel`.
+fn temperature_momentum<const D: usize>(vel: &[Vector<D>], mass: f64) -> [f64; 2] {
+    let ke: f64 = vel.iter().map(|u| mass * u.norm_squared()).sum();
+    let dof = (D * (vel.len().max(2) - 1)) as f64;
+    let p: Vector<D> = vel.iter().map(|u| u * mass).sum();
+    [ke / dof, p.norm()]
 }

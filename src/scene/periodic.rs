@@ -43,15 +43,27 @@ pub struct ReplicaResult {
     #[serde(deserialize_with = "crate::io::output::nan_vec")]
     pub stress: Vec<f64>,
     /// Standard error of each stress component.
-    #[serde(deserialize_with = "crate::io::output::nan_vec")]
+    #[serde(
+        deserialize_with = "crate::io::output::nan_vec",
+        skip_serializing_if = "has_nan",
+        default
+    )]
     pub stress_stderr: Vec<f64>,
     /// Mean contributions to the stress (row-major).
     pub stress_parts: PartsFlat,
     /// Effective viscosity dev(sigma):L / (2 S:S), S = sym(L) (NaN without flow).
-    #[serde(deserialize_with = "crate::io::output::nan_f64")]
+    #[serde(
+        deserialize_with = "crate::io::output::nan_f64",
+        skip_serializing_if = "is_nan",
+        default = "nan"
+    )]
     pub viscosity: f64,
     /// Standard error of the viscosity.
-    #[serde(deserialize_with = "crate::io::output::nan_f64")]
+    #[serde(
+        deserialize_with = "crate::io::output::nan_f64",
+        skip_serializing_if = "is_nan",
+        default = "nan"
+    )]
     pub viscosity_stderr: f64,
     /// Lattice-reduction remaps of the cell.
     pub remaps: u64,
@@ -63,6 +75,21 @@ pub struct ReplicaResult {
     /// Time step.
     #[serde(deserialize_with = "crate::io::output::nan_f64")]
     pub dt: f64,
+}
+
+/// NaN for a field left out of the JSON (no NaN is written: a missing figure is absent).
+fn nan() -> f64 {
+    f64::NAN
+}
+
+/// Whether a figure is NaN (then it is left out of the JSON).
+fn is_nan(x: &f64) -> bool {
+    x.is_nan()
+}
+
+/// Whether a series holds a NaN (then it is left out of the JSON).
+fn has_nan(v: &[f64]) -> bool {
+    v.iter().any(|x| x.is_nan())
 }
 
 /// Stress contributions, each row-major D x D.

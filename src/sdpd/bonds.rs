@@ -24,6 +24,12 @@ impl Morse {
         2.0 * self.k_s * (x * x - x)
     }
 
+    /// Potential energy above the minimum at r0: K_s [1 - exp(-(r-r0))]^2 [energy].
+    pub fn energy_above_minimum(&self, r: f64) -> f64 {
+        let y = 1.0 - (-(r - self.r0)).exp();
+        self.k_s * y * y
+    }
+
     /// Largest stable time step for a bond between two particles of mass `m`: the bond
     /// oscillates at omega = sqrt(2 * 2 K_s / m) (stiffness 2 K_s, reduced mass m/2), and
     /// velocity Verlet resolves it well for omega dt <= BOND_FACTOR.

@@ -26,6 +26,14 @@ pub const CFL_TOLERANCE: f64 = 2.0;
 /// Densities outside this band (rho/rho0) stop the run.
 pub const DENSITY_BAND: (f64, f64) = (0.5, 2.0);
 
+/// A kinetic temperature above this multiple of kBT stops the run: the friction holds an
+/// SDPD box within a few percent of kBT, so this is energy pouring in (stiff bonds formed
+/// off their rest length, a step above a limit), caught before it wrecks the densities.
+pub const TEMPERATURE_LIMIT: f64 = 100.0;
+
+/// A speed above this fraction of the sound speed is named when a run stops (Mach number).
+pub const MACH_HINT: f64 = 0.3;
+
 /// Wall-clock seconds spent in each phase of the step.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Timings {
@@ -173,6 +181,7 @@ impl<const D: usize> System<D> {
         self.time += dt;
         self.step += 1;
         self.check_finite()?;
+        self.check_temperature()?;
         if self.strict_dt && self.step % CFL_CHECK_EVERY == 0 {
             self.check_cfl()?;
         }
@@ -249,6 +258,97 @@ impl<const D: usize> System<D> {
         Ok(())
     }
 
+    /// Stop on runaway heating (see [`TEMPERATURE_LIMIT`]), naming the hottest particle and,
+    /// in a network, the bond that stores the most energy.
+    fn check_temperature(&self) -> Result<()> {
+        let kbt = self.fluid.kbt;
+        let p = &self.particles;
+        if kbt <= 0.0 || p.len() < 2 {
+            return Ok(());
+        }
+        let temp = p.kinetic_temperature();
+        if temp <= TEMPERATURE_LIMIT * kbt {
+            return Ok(());
+        }
+        let hottest = (0..p.len())
+            .max_by(|&a, &b| {
+                let e = |i: usize| p.mass[i] * p.vel[i].norm_squared();
+                e(a).total_cmp(&e(b))
+            })
+            .unwrap_or(0);
+        Err(Error::numerics(format!(
+            "runaway heating at step {}, time {:.4}: kinetic temperature {temp:.4e} is above \
+             {TEMPERATURE_LIMIT} kBT = {:.4e} (hottest particle {hottest}, speed {:.4e}){}",
+            self.step,
+            self.time,
+            TEMPERATURE_LIMIT * kbt,
+            p.vel[hottest].norm(),
+            self.stability_hints()
+        )))
+    }
+
+    /// What in the state can break it, with the keys to change: an imposed flow or thermal
+    /// speeds that are not small against the sound speed, bonds storing many kBT.
+    fn stability_hints(&self) -> String {
+        let h = self.fluid.kernel.support();
+        let c = self.fluid.eos.c;
+        let mut hints = Vec::new();
+        let flow = self.grad.norm() * h;
+        if flow > MACH_HINT * c {
+            hints.push(format!(
+                "the imposed flow moves neighbours apart at |L| h = {flow:.4}, {:.2} x the sound \
+                 speed sdpd.c = {c} (lower the rate, flow.*, or raise sdpd.c)",
+                flow / c
+            ));
+        }
+        let m = self
+            .particles
+            .mass
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        let thermal = (self.fluid.kbt / m).sqrt();
+        if thermal > MACH_HINT * c {
+            hints.push(format!(
+                "the thermal speed sqrt(kBT/m) = {thermal:.4} is {:.2} x the sound speed \
+                 sdpd.c = {c} (raise sdpd.c)",
+                thermal / c
+            ));
+        }
+        if let Some((e, i, j, r)) = self.most_loaded_bond() {
+            if e > TEMPERATURE_LIMIT * self.fluid.kbt.max(f64::MIN_POSITIVE) {
+                let b = self.bonds.as_ref().expect("a bond was found").morse;
+                hints.push(format!(
+                    "the Morse bonds (micro.network.k_s = {}, stiffness 2 K_s = {:.4e}) hold \
+                     the energy: bond {i}-{j} at r = {:.4} r0 stores {e:.4e} (kBT = {}) above its minimum \
+                     (a bond captured anywhere within micro.network.capture, off its rest \
+                     length, releases such energy; lower micro.network.k_s)",
+                    b.k_s,
+                    2.0 * b.k_s,
+                    r / b.r0,
+                    self.fluid.kbt
+                ));
+            }
+        }
+        if hints.is_empty() {
+            hints.push("lower time.dt_factor".into());
+        }
+        format!("; {}", hints.join("; "))
+    }
+
+    /// The bond with the most energy above the Morse minimum: (energy, i, j, r).
+    fn most_loaded_bond(&self) -> Option<(f64, usize, usize, f64)> {
+        let b = self.bonds.as_ref()?;
+        (0..b.len())
+            .map(|k| {
+                let (i, j) = (b.i[k] as usize, b.j[k] as usize);
+                let d = self.particles.pos[i] - self.particles.pos[j];
+                let r = self.cell.minimum_image(&d).norm();
+                (b.morse.energy_above_minimum(r), i, j, r)
+            })
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
     fn check_density(&self) -> Result<()> {
         let rho0 = self.fluid.eos.rho0;
         let p = &self.particles;
@@ -258,8 +358,12 @@ impl<const D: usize> System<D> {
                 return Err(Error::numerics(format!(
                     "density out of range at step {}, time {:.4}: particle {i} has rho/rho0 = {x:.4} \
                      (allowed {}..{}). The time step is too large, the sound speed too low for the \
-                     flow, or particles are clumping; lower time.dt_factor or raise sdpd.c",
-                    self.step, self.time, DENSITY_BAND.0, DENSITY_BAND.1
+                     flow, or particles are clumping; lower time.dt_factor or raise sdpd.c{}",
+                    self.step,
+                    self.time,
+                    DENSITY_BAND.0,
+                    DENSITY_BAND.1,
+                    self.stability_hints()
                 )));
             }
         }
