@@ -86,6 +86,12 @@ fn full_case() -> Case {
                 formation_time: 10.0,
                 load: Some("runs/form/network-r{r}.json".to_string()),
             }),
+            maxwell: Some(MaxwellSpec {
+                saos: Some("saos.csv".to_string()),
+                g: vec![1.0, 2.0],
+                lambda: vec![0.1, 1.0],
+                eta_s: 0.5,
+            }),
         }),
         saos: Some(SaosSpec {
             gamma0: 0.1,
@@ -132,6 +138,10 @@ fn full_case() -> Case {
             realizations: 3,
             fail_particle: Some(4),
             fail_time: 0.5,
+            adaptive: Some(AdaptiveSpec {
+                strain: Some(0.5),
+                rate: Some(2.0),
+            }),
         }),
         tensile: Some(TensileSpec {
             width: 1.0,
@@ -249,10 +259,12 @@ fn reference_defaults_are_the_serde_defaults() {
                    [micro.oldroyd_b]\neta_p = 1.0\nlambda = 1.0\n\
                    [micro.dumbbell]\neta_p = 1.0\nlambda = 1.0\n\
                    [micro.network]\nphi_gel = 0.5\nc_d = 4\nk_s = 10.0\nr_c = 1.5\n\
+                   [micro.maxwell]\n\
                    [saos]\n\
                    [calibrate]\nmeasured = \"m.csv\"\nk_s = [1.0, 2.0]\nc_d = [2]\n\
                    [channel]\ntimes = [1.0]\n\
                    [coupling]\nt_coupling = 0.1\n\
+                   [coupling.adaptive]\n\
                    [tensile]\npull_speed = 0.1\n";
     let case: Case = toml::from_str(minimal).unwrap();
     let table = Table::try_from(&case).unwrap();

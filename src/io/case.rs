@@ -216,6 +216,27 @@ pub struct CouplingSpec {
     /// For testing: the time from which `fail_particle` fails [time].
     #[serde(default)]
     pub fail_time: f64,
+    /// Adaptive mode: every particle starts on the [micro.maxwell] surrogate and creates
+    /// its micro.model simulation only when its accumulated strain or its strain rate
+    /// exceeds a threshold.
+    #[serde(default)]
+    pub adaptive: Option<AdaptiveSpec>,
+}
+
+/// When a macro particle switches from the surrogate to its micro simulation (one-way).
+/// Strain and rate are those of dev(grad v) at the macroscale: the equivalent rate
+/// sqrt(2 D:D), D = sym(dev grad v), and its time integral.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveSpec {
+    /// Accumulated equivalent strain (macro units) beyond which a particle switches; absent:
+    /// no strain threshold.
+    #[serde(default)]
+    pub strain: Option<f64>,
+    /// Equivalent strain rate (macro units) beyond which a particle switches [1/time];
+    /// absent: no rate threshold.
+    #[serde(default)]
+    pub rate: Option<f64>,
 }
 
 /// How the tensile film starts.
@@ -389,13 +410,15 @@ pub enum ModelKind {
     Dumbbell,
     /// The paper's gel/sol SDPD network with breakable Morse bonds.
     Network,
+    /// Multi-mode upper-convected Maxwell model (linear viscoelastic surrogate).
+    Maxwell,
 }
 
 /// Which micro model, and its parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MicroSpec {
-    /// Model name: `none`, `oldroyd_b`, `dumbbell` or `network`.
+    /// Model name: `none`, `oldroyd_b`, `dumbbell`, `network` or `maxwell`.
     pub model: ModelKind,
     /// Oldroyd-B parameters (model `oldroyd_b`).
     #[serde(default)]
@@ -406,6 +429,31 @@ pub struct MicroSpec {
     /// Network parameters (model `network`; the SDPD medium is [box] and [sdpd]).
     #[serde(default)]
     pub network: Option<NetworkSpec>,
+    /// Multi-mode Maxwell parameters (model `maxwell`, and the surrogate of
+    /// coupling.adaptive).
+    #[serde(default)]
+    pub maxwell: Option<MaxwellSpec>,
+}
+
+/// Multi-mode upper-convected Maxwell model: fitted to a SAOS curve (`saos`) or given mode
+/// by mode (`g`, `lambda`, `eta_s`), in micro units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaxwellSpec {
+    /// SAOS curve the modes are fitted to, e.g. the `saos.csv` of the full model's SAOS
+    /// case (columns omega,g_storage,g_loss, micro units); a relative path is taken from
+    /// the case file's directory.
+    #[serde(default)]
+    pub saos: Option<String>,
+    /// Moduli G_k of given modes [stress] (instead of saos; with lambda).
+    #[serde(default)]
+    pub g: Vec<f64>,
+    /// Relaxation times lambda_k of given modes [time].
+    #[serde(default)]
+    pub lambda: Vec<f64>,
+    /// Newtonian viscosity eta_s besides the given modes [viscosity].
+    #[serde(default)]
+    pub eta_s: f64,
 }
 
 /// Oldroyd-B / upper-convected Maxwell.

@@ -39,19 +39,27 @@ pub fn load_case(path: &Path, sets: &[String]) -> Result<(Case, String)> {
 /// Keys naming input files beside the case: a relative path is taken from the case file's
 /// directory (and written back absolute, so the resolved case loads from anywhere). Other
 /// paths (`micro.network.load`, `--out`) are relative to the working directory.
-pub const CASE_RELATIVE_PATHS: &[&str] = &["calibrate.measured", "calibrate.tensile_case"];
+pub const CASE_RELATIVE_PATHS: &[&str] = &[
+    "calibrate.measured",
+    "calibrate.tensile_case",
+    "micro.maxwell.saos",
+];
 
 /// Make the [`CASE_RELATIVE_PATHS`] of `table` absolute, from the directory of `case_path`.
 fn resolve_case_relative(table: &mut Table, case_path: &Path) {
     let dir = case_path.parent().unwrap_or(Path::new(""));
     for key in CASE_RELATIVE_PATHS {
-        let Some((section, leaf)) = key.split_once('.') else {
+        let Some((sections, leaf)) = key.rsplit_once('.') else {
             continue;
         };
-        let Some(toml::Value::Table(t)) = table.get_mut(section) else {
-            continue;
-        };
-        let Some(toml::Value::String(p)) = t.get_mut(leaf) else {
+        let mut t = Some(&mut *table);
+        for section in sections.split('.') {
+            t = match t.and_then(|t| t.get_mut(section)) {
+                Some(toml::Value::Table(inner)) => Some(inner),
+                _ => None,
+            };
+        }
+        let Some(toml::Value::String(p)) = t.and_then(|t| t.get_mut(leaf)) else {
             continue;
         };
         if p.trim().is_empty() || Path::new(p.as_str()).is_absolute() {

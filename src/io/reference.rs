@@ -148,6 +148,13 @@ pub const SECTIONS: &[SectionDoc] = &[
         doc: "Network parameters (model `network`; the SDPD medium is [box] and [sdpd]).",
     },
     SectionDoc {
+        path: "micro.maxwell",
+        required: false,
+        array: false,
+        doc: "Multi-mode Maxwell parameters (model `maxwell`, and the surrogate of \
+              coupling.adaptive).",
+    },
+    SectionDoc {
         path: "saos",
         required: false,
         array: false,
@@ -173,6 +180,14 @@ pub const SECTIONS: &[SectionDoc] = &[
         array: false,
         doc: "Coupling of the macroscale to its micro simulations (macroscale scenes with a \
               [micro] model other than `none`).",
+    },
+    SectionDoc {
+        path: "coupling.adaptive",
+        required: false,
+        array: false,
+        doc: "Adaptive mode: every particle starts on the [micro.maxwell] surrogate and \
+              creates its micro.model simulation only when its accumulated strain or its \
+              strain rate exceeds a threshold.",
     },
     SectionDoc {
         path: "tensile",
@@ -216,7 +231,7 @@ pub const FIELD_FORMATS: &[&str] = &["xdmf", "vtk", "both"];
 /// Kernel names accepted by `sdpd.kernel`.
 pub const KERNELS: &[&str] = &["lucy", "wendland_c2"];
 /// Micro model names accepted by `micro.model`.
-pub const MODELS: &[&str] = &["none", "oldroyd_b", "dumbbell", "network"];
+pub const MODELS: &[&str] = &["none", "oldroyd_b", "dumbbell", "network", "maxwell"];
 /// Spring laws accepted by `micro.dumbbell.spring`.
 pub const SPRINGS: &[&str] = &["hookean", "fene_p", "fene"];
 
@@ -496,9 +511,9 @@ pub const KEYS: &[KeyDoc] = &[
     required(
         "micro.model",
         Choice(MODELS),
-        "`none`, `oldroyd_b`, `dumbbell`, `network`; the model's own table must be given \
-         (none for `none`), no other",
-        "Model name: `none`, `oldroyd_b`, `dumbbell` or `network`.",
+        "`none`, `oldroyd_b`, `dumbbell`, `network`, `maxwell`; the model's own table must \
+         be given (none for `none`), no other but [micro.maxwell] with coupling.adaptive",
+        "Model name: `none`, `oldroyd_b`, `dumbbell`, `network` or `maxwell`.",
     ),
     // [micro.oldroyd_b]
     required(
@@ -628,6 +643,38 @@ pub const KEYS: &[KeyDoc] = &[
         "non-empty path; not with scene `form`",
         "Load a saved realization instead of forming one; `{r}` is replaced by the replica \
          index (e.g. `runs/form/network-r{r}.json`).",
+    ),
+    // [micro.maxwell]
+    key(
+        "micro.maxwell.saos",
+        Str,
+        None,
+        "a CSV file with columns omega, g_storage, g_loss (each > 0, at least 2 rows); not \
+         with g, lambda",
+        "SAOS curve the modes are fitted to, e.g. the `saos.csv` of the full model's SAOS case \
+         (columns omega,g_storage,g_loss, micro units); a relative path is taken from the case \
+         file's directory.",
+    ),
+    key(
+        "micro.maxwell.g",
+        FloatArray,
+        Some("[]"),
+        "each >= 0, as many as lambda; not with saos",
+        "Moduli G_k of given modes [stress] (instead of saos; with lambda).",
+    ),
+    key(
+        "micro.maxwell.lambda",
+        FloatArray,
+        Some("[]"),
+        "each > 0",
+        "Relaxation times lambda_k of given modes [time].",
+    ),
+    key(
+        "micro.maxwell.eta_s",
+        Float,
+        Some("0.0"),
+        ">= 0; not with saos (the fit has its own)",
+        "Newtonian viscosity eta_s besides the given modes [viscosity].",
     ),
     // [saos]
     key(
@@ -849,6 +896,23 @@ pub const KEYS: &[KeyDoc] = &[
         Some("0.0"),
         ">= 0",
         "For testing: the time from which `fail_particle` fails [time].",
+    ),
+    // [coupling.adaptive]
+    key(
+        "coupling.adaptive.strain",
+        Float,
+        None,
+        "> 0; strain or rate (or both) must be given",
+        "Accumulated equivalent strain (macro units) beyond which a particle switches; absent: \
+         no strain threshold.",
+    ),
+    key(
+        "coupling.adaptive.rate",
+        Float,
+        None,
+        "> 0",
+        "Equivalent strain rate (macro units) beyond which a particle switches [1/time]; \
+         absent: no rate threshold.",
     ),
     // [tensile]
     key(

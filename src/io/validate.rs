@@ -3,8 +3,8 @@
 //! typed [`Case`] value by value ([`Case::validate`]).
 
 use super::case::{
-    Case, DumbbellSpec, FlowSegment, MicroSpec, ModelKind, NetworkSpec, OldroydBSpec, SaosSpec,
-    SceneKind, SpringKind, TensileSpec,
+    AdaptiveSpec, Case, DumbbellSpec, FlowSegment, MaxwellSpec, MicroSpec, ModelKind, NetworkSpec,
+    OldroydBSpec, SaosSpec, SceneKind, SpringKind, TensileSpec,
 };
 use super::reference::{self, KeyType};
 use crate::{Error, Result};
@@ -301,6 +301,7 @@ fn model_name(m: ModelKind) -> &'static str {
         ModelKind::OldroydB => "oldroyd_b",
         ModelKind::Dumbbell => "dumbbell",
         ModelKind::Network => "network",
+        ModelKind::Maxwell => "maxwell",
     }
 }
 
@@ -591,7 +592,48 @@ impl Case {
         }
         in_range("coupling.realizations", c.realizations, 1, 1000)?;
         non_negative("coupling.fail_time", c.fail_time)?;
+        if let Some(a) = &c.adaptive {
+            self.validate_adaptive(a)?;
+        }
         self.coupling_scaling().map(|_| ())
+    }
+
+    /// [coupling.adaptive]: a threshold at least, each > 0; a full micro model to switch to
+    /// and the [micro.maxwell] surrogate to start on.
+    fn validate_adaptive(&self, a: &AdaptiveSpec) -> Result<()> {
+        if a.strain.is_none() && a.rate.is_none() {
+            return Err(Error::case(
+                "coupling.adaptive",
+                "give coupling.adaptive.strain or coupling.adaptive.rate (or both): the \
+                 thresholds beyond which a particle switches to its micro simulation",
+            ));
+        }
+        if let Some(v) = a.strain {
+            positive("coupling.adaptive.strain", v)?;
+        }
+        if let Some(v) = a.rate {
+            positive("coupling.adaptive.rate", v)?;
+        }
+        let micro = self.micro.as_ref();
+        let model = micro.map_or(ModelKind::None, |m| m.model);
+        if matches!(model, ModelKind::None | ModelKind::Maxwell) {
+            return Err(Error::case(
+                "coupling.adaptive",
+                format!(
+                    "the adaptive mode switches to a full micro simulation, but micro.model is \
+                     `{}`; use `network`, `dumbbell` or `oldroyd_b`",
+                    model_name(model)
+                ),
+            ));
+        }
+        if micro.and_then(|m| m.maxwell.as_ref()).is_none() {
+            return Err(Error::case(
+                "micro.maxwell",
+                "coupling.adaptive needs the surrogate the particles start on: a \
+                 [micro.maxwell] table with saos (the full model's SAOS curve) or g, lambda",
+            ));
+        }
+        Ok(())
     }
 
     /// The zero-shear polymer viscosity eta'_p and relaxation time lambda of the micro
@@ -601,7 +643,7 @@ impl Case {
         match micro.model {
             ModelKind::OldroydB => micro.oldroyd_b.as_ref().map(|o| (o.eta_p, o.lambda)),
             ModelKind::Dumbbell => micro.dumbbell.as_ref().map(|d| (d.eta_p, d.lambda)),
-            ModelKind::None | ModelKind::Network => None,
+            ModelKind::None | ModelKind::Network | ModelKind::Maxwell => None,
         }
     }
 
@@ -1252,9 +1294,11 @@ impl Case {
             ("oldroyd_b", m.oldroyd_b.is_some()),
             ("dumbbell", m.dumbbell.is_some()),
             ("network", m.network.is_some()),
+            ("maxwell", m.maxwell.is_some()),
         ];
+        let adaptive = self.coupling.as_ref().is_some_and(|c| c.adaptive.is_some());
         for (name, given) in tables {
-            if given && name != model {
+            if given && name != model && !(adaptive && name == "maxwell") {
                 return Err(Error::case(
                     format!("micro.{name}"),
                     format!(
@@ -1293,7 +1337,20 @@ impl Case {
                     .ok_or_else(|| missing("phi_gel, c_d, k_s, r_c"))?;
                 self.validate_network(n)
             }
+            ModelKind::Maxwell => {
+                let x = m
+                    .maxwell
+                    .as_ref()
+                    .ok_or_else(|| missing("saos or g, lambda"))?;
+                validate_maxwell(x)
+            }
+        }?;
+        if let (ModelKind::Network | ModelKind::Dumbbell | ModelKind::OldroydB, true, Some(x)) =
+            (m.model, adaptive, &m.maxwell)
+        {
+            validate_maxwell(x)?;
         }
+        Ok(())
     }
 
     fn validate_network(&self, n: &NetworkSpec) -> Result<()> {
@@ -1360,6 +1417,19 @@ impl Case {
         }
         Ok(())
     }
+}
+
+/// [micro.maxwell]: a readable SAOS curve, or given modes, not both; the spectrum checked
+/// by building it.
+fn validate_maxwell(x: &MaxwellSpec) -> Result<()> {
+    if x.saos.is_some() && (!x.g.is_empty() || !x.lambda.is_empty() || x.eta_s != 0.0) {
+        return Err(Error::case(
+            "micro.maxwell.saos",
+            "give either micro.maxwell.saos (a SAOS curve to fit) or the modes \
+             micro.maxwell.g, lambda (and eta_s), not both",
+        ));
+    }
+    crate::micro::registry::maxwell_spectrum(x).map(|_| ())
 }
 
 fn validate_oldroyd_b(o: &OldroydBSpec) -> Result<()> {

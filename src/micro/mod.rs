@@ -2,8 +2,10 @@
 //! [`registry`]), the deforming periodic cell, the Irving–Kirkwood stress and the SAOS
 //! analysis.
 
+pub mod adaptive;
 pub mod cell;
 pub mod dumbbell;
+pub mod maxwell;
 pub mod model;
 pub mod network;
 pub mod none;

@@ -185,9 +185,18 @@ pub struct BoxSnapshot<const D: usize> {
     pub bonds: Vec<[u32; 2]>,
 }
 
+/// Where an adaptive model stands (see [`crate::micro::adaptive`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwitchStatus {
+    /// Accumulated equivalent micro strain int sqrt(2 D':D') dt.
+    pub strain: f64,
+    /// Micro time at which the full micro simulation was created (None: not created).
+    pub switched_at: Option<f64>,
+}
+
 /// A persistent micro simulation (or closed-form surrogate) attached to one macro particle.
 pub trait MicroModel<const D: usize>: Send {
-    /// Registered name (`none`, `oldroyd_b`, `dumbbell`, `network`).
+    /// Registered name (`none`, `oldroyd_b`, `maxwell`, `dumbbell`, `network`, `adaptive`).
     fn name(&self) -> &'static str;
 
     /// Advance by `span` [micro time] under the velocity gradient `grad` (L_ab = dv_a/dx_b,
@@ -217,6 +226,11 @@ pub trait MicroModel<const D: usize>: Send {
     /// The box as particles and bonds, for output (`output.micro_boxes`); `None` for models
     /// without particles.
     fn snapshot(&self) -> Option<BoxSnapshot<D>> {
+        None
+    }
+
+    /// The switch state of an adaptive model (None for the others).
+    fn switch(&self) -> Option<SwitchStatus> {
         None
     }
 

@@ -25,6 +25,22 @@ pub fn ucm_propagate<const D: usize>(
     c0: &Matrix<D>,
     h: f64,
 ) -> (Matrix<D>, Matrix<D>) {
+    convected_propagate(grad, lambda, c0, h, &(Matrix::<D>::identity() / lambda))
+}
+
+/// The exact propagator of the upper-convected relaxation equation with a constant forcing
+/// `f`, dx/dt = L x + x L^T - x/lambda + f, over a span `h` > 0 under the constant gradient
+/// `grad`: starting from `x0`, returns (x(h), (1/h) int_0^h x dt). The conformation of
+/// [`ucm_propagate`] is f = I/lambda; the polymer strain a = c - I of a Maxwell mode is
+/// f = L + L^T, and with f = 0 its memory only convects and fades.
+pub fn convected_propagate<const D: usize>(
+    grad: &Matrix<D>,
+    lambda: f64,
+    x0: &Matrix<D>,
+    h: f64,
+    f: &Matrix<D>,
+) -> (Matrix<D>, Matrix<D>) {
+    let c0 = x0;
     let dd = D * D;
     let n = 2 * dd + 1;
     let idx = |i: usize, j: usize| i + D * j;
@@ -38,9 +54,7 @@ pub fn ucm_propagate<const D: usize>(
                 a[(r, idx(i, k))] += grad[(j, k)];
             }
             a[(r, r)] -= 1.0 / lambda;
-            if i == j {
-                a[(r, dd)] = 1.0 / lambda;
-            }
+            a[(r, dd)] = f[(i, j)];
             a[(dd + 1 + r, r)] = 1.0;
         }
     }

@@ -1,9 +1,11 @@
 //! Build the micro model a case names. A new model is one file beside this one plus one arm
 //! here.
 
-use crate::io::case::{ModelKind, NetworkSpec, SpringKind};
+use crate::io::case::{MaxwellSpec, ModelKind, NetworkSpec, SpringKind};
 use crate::io::Case;
+use crate::micro::adaptive::{Adaptive, Factory, SwitchRule};
 use crate::micro::dumbbell::{DumbbellParams, Dumbbells, Spring};
+use crate::micro::maxwell::{fit_spectrum, Maxwell, Spectrum};
 use crate::micro::model::{MicroModel, ModelState};
 use crate::micro::network::{Network, NetworkParams, NetworkStats};
 use crate::micro::none::NoPolymer;
@@ -45,7 +47,95 @@ pub fn build<const D: usize>(case: &Case, id: u64) -> Result<Box<dyn MicroModel<
             Box::new(Dumbbells::<D>::new(params, case.seed, id)?)
         }
         ModelKind::Network => Box::new(network::<D>(case, id)?.0),
+        ModelKind::Maxwell => {
+            let p = micro.maxwell.as_ref().ok_or_else(|| missing("maxwell"))?;
+            Box::new(Maxwell::<D>::new(maxwell_spectrum(p)?)?)
+        }
     })
+}
+
+/// The spectrum of a `[micro.maxwell]` table: fitted to its `saos` curve
+/// ([`fit_spectrum`]) or its given modes.
+pub fn maxwell_spectrum(spec: &MaxwellSpec) -> Result<Spectrum> {
+    let s = match &spec.saos {
+        Some(path) => {
+            let key = "micro.maxwell.saos";
+            let m = crate::scene::calibrate::Measured::read_as(Path::new(path), key)?;
+            let points: Vec<_> = (0..m.omega.len())
+                .map(|k| (m.omega[k], m.g_storage[k], m.g_loss[k]))
+                .collect();
+            fit_spectrum(&points)?
+        }
+        None => {
+            if spec.g.is_empty() || spec.g.len() != spec.lambda.len() {
+                return Err(Error::case(
+                    "micro.maxwell.g",
+                    format!(
+                        "give micro.maxwell.saos or modes: g and lambda of equal, non-zero \
+                         length (got {} and {})",
+                        spec.g.len(),
+                        spec.lambda.len()
+                    ),
+                ));
+            }
+            Spectrum {
+                eta_s: spec.eta_s,
+                modes: spec
+                    .g
+                    .iter()
+                    .copied()
+                    .zip(spec.lambda.iter().copied())
+                    .collect(),
+            }
+        }
+    };
+    s.check("micro.maxwell")?;
+    Ok(s)
+}
+
+/// The adaptive model of macro particle `id` (`coupling.adaptive`): the surrogate of
+/// `spectrum` until the case's switching rule (thresholds divided by tau_m), then the model
+/// `full` creates. None when the case is not adaptive.
+pub fn adaptive<const D: usize>(
+    case: &Case,
+    spectrum: &Spectrum,
+    full: Factory<D>,
+    id: u64,
+) -> Result<Option<Box<dyn MicroModel<D>>>> {
+    let Some(a) = case.coupling.as_ref().and_then(|c| c.adaptive.as_ref()) else {
+        return Ok(None);
+    };
+    let rule = SwitchRule::from_macro(a.strain, a.rate, case.coupling_scaling()?.tau_m);
+    let surrogate = Maxwell::<D>::new(spectrum.clone())?;
+    Ok(Some(Box::new(Adaptive::new(
+        surrogate, full, rule, case.seed, id,
+    ))))
+}
+
+/// The surrogate spectrum of an adaptive case (None when it is not adaptive), logged once.
+pub fn adaptive_spectrum(case: &Case) -> Result<Option<Spectrum>> {
+    if case
+        .coupling
+        .as_ref()
+        .and_then(|c| c.adaptive.as_ref())
+        .is_none()
+    {
+        return Ok(None);
+    }
+    let spec = case
+        .micro
+        .as_ref()
+        .and_then(|m| m.maxwell.as_ref())
+        .ok_or_else(|| Error::case("micro.maxwell", "coupling.adaptive needs [micro.maxwell]"))?;
+    let s = maxwell_spectrum(spec)?;
+    log::info!(
+        "adaptive surrogate: eta_s = {:.4e}, modes (G, lambda) {:?}, zero-shear viscosity \
+         {:.4e} (micro units)",
+        s.eta_s,
+        s.modes,
+        s.eta_0()
+    );
+    Ok(Some(s))
 }
 
 /// The network parameters of a case's `[micro.network]` table.

@@ -113,10 +113,15 @@ impl Measured {
     /// finite and > 0, frequencies distinct, at least two rows. Errors name
     /// `calibrate.measured` and the file.
     pub fn read(path: &Path) -> Result<Self> {
+        Self::read_as(path, KEY)
+    }
+
+    /// [`Self::read`] for the case key `key` (named in the errors).
+    pub fn read_as(path: &Path, key: &str) -> Result<Self> {
         let shown = path.display();
         let text = std::fs::read_to_string(path).map_err(|e| {
             Error::case(
-                KEY,
+                key,
                 format!("cannot read the measured curve `{shown}`: {e}"),
             )
         })?;
@@ -127,7 +132,7 @@ impl Measured {
             .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
         let (_, header) = lines.next().ok_or_else(|| {
             Error::case(
-                KEY,
+                key,
                 format!("`{shown}` is empty; it needs a header `omega,g_storage,g_loss` and rows"),
             )
         })?;
@@ -138,7 +143,7 @@ impl Measured {
         let column = |name: &str| {
             names.iter().position(|n| n == name).ok_or_else(|| {
                 Error::case(
-                    KEY,
+                    key,
                     format!(
                         "`{shown}` has no column `{name}`: its header must name omega, \
                          g_storage and g_loss (comma-separated), found `{header}`"
@@ -152,7 +157,7 @@ impl Measured {
             let fields: Vec<&str> = l.split(',').map(str::trim).collect();
             if fields.len() != names.len() {
                 return Err(Error::case(
-                    KEY,
+                    key,
                     format!(
                         "`{shown}` line {line}: {} fields, the header has {}",
                         fields.len(),
@@ -164,7 +169,7 @@ impl Measured {
             for (k, &c) in cols.iter().enumerate() {
                 let v: f64 = fields[c].parse().map_err(|_| {
                     Error::case(
-                        KEY,
+                        key,
                         format!(
                             "`{shown}` line {line}: `{}` in column {} is not a number",
                             fields[c], names[c]
@@ -173,7 +178,7 @@ impl Measured {
                 })?;
                 if !(v.is_finite() && v > 0.0) {
                     return Err(Error::case(
-                        KEY,
+                        key,
                         format!(
                             "`{shown}` line {line}: {} = {v}; every omega, g_storage and \
                              g_loss must be finite and > 0 (they are compared in logs)",
@@ -187,7 +192,7 @@ impl Measured {
         }
         if rows.len() < 2 {
             return Err(Error::case(
-                KEY,
+                key,
                 format!(
                     "`{shown}` has {} data rows; the measured curve needs at least 2",
                     rows.len()
@@ -197,7 +202,7 @@ impl Measured {
         rows.sort_by(|a, b| a[0].total_cmp(&b[0]));
         if let Some(w) = rows.windows(2).find(|w| w[0][0] == w[1][0]) {
             return Err(Error::case(
-                KEY,
+                key,
                 format!("`{shown}` lists omega = {} twice", w[0][0]),
             ));
         }

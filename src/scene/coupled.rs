@@ -138,8 +138,13 @@ pub fn plan_lines<const D: usize>(
         (
             "cost estimate".into(),
             per_sim.map_or("unknown".into(), |r| {
+                let adaptive = if c.adaptive.is_some() {
+                    " at most (adaptive: only the particles that switch create theirs)"
+                } else {
+                    ""
+                };
                 format!(
-                    "{:.3e} micro particle-steps per unit macro time",
+                    "{:.3e} micro particle-steps per unit macro time{adaptive}",
                     r * n_polymer as f64
                 )
             }),
@@ -210,8 +215,21 @@ pub fn coupler<const D: usize>(
         .micro
         .as_ref()
         .is_some_and(|m| m.model == crate::io::case::ModelKind::Network);
-    let models = if let Some((c, _)) = &restart {
-        let restored = restored_models::<D>(case, c, &mine, network);
+    let spectrum = registry::adaptive_spectrum(case)?;
+    let models = if let Some(spectrum) = &spectrum {
+        adaptive_models::<D>(case, world, &mine, network, spectrum, restart.map(|r| r.0))?
+    } else if let Some((c, _)) = &restart {
+        let restored = restored_models::<D>(c, &mine, |id, state| {
+            if network {
+                Ok(Box::new(registry::network_from_state::<D>(
+                    case, id, state,
+                )?))
+            } else {
+                let mut m = registry::build::<D>(case, id)?;
+                m.restore(state)?;
+                Ok(m)
+            }
+        });
         let status = restored.as_ref().map(|_| ()).map_err(|e| e.clone());
         crate::io::checkpoint::agree(&world.comm(), status)?;
         restored?
@@ -253,13 +271,19 @@ pub fn coupler<const D: usize>(
     Ok(coupler)
 }
 
-/// This worker's micro simulations `mine` restored from checkpoint `c`.
+/// A worker's micro simulations by macro particle id.
+type Models<const D: usize> = BTreeMap<u64, Box<dyn crate::micro::model::MicroModel<D>>>;
+
+/// This worker's micro simulations `mine` restored from checkpoint `c`, each built from its
+/// saved state by `make(id, state)`.
 fn restored_models<const D: usize>(
-    case: &Case,
     c: &Checkpoint,
     mine: &[u64],
-    network: bool,
-) -> Result<BTreeMap<u64, Box<dyn crate::micro::model::MicroModel<D>>>> {
+    make: impl Fn(
+        u64,
+        &crate::micro::model::ModelState,
+    ) -> Result<Box<dyn crate::micro::model::MicroModel<D>>>,
+) -> Result<Models<D>> {
     use crate::micro::model::{MicroModel, ModelState};
     let index = c.micro_index()?;
     let mut models: BTreeMap<u64, Box<dyn MicroModel<D>>> = BTreeMap::new();
@@ -271,16 +295,71 @@ fn restored_models<const D: usize>(
             ))
         })?;
         let state = ModelState::from_bytes(&c.micro_state(*entry)?)?;
-        let model: Box<dyn MicroModel<D>> = if network {
-            Box::new(registry::network_from_state::<D>(case, id, &state)?)
-        } else {
-            let mut m = registry::build::<D>(case, id)?;
-            m.restore(&state)?;
-            m
-        };
+        let model: Box<dyn MicroModel<D>> = make(id, &state)?;
         models.insert(id, model);
     }
     Ok(models)
+}
+
+/// The micro simulations of a coupled run, gathered on rank 0 (point to point; every rank
+/// calls it once its coupling has ended normally): `micro_simulations_created` (an
+/// all-micro run creates one per particle, an adaptive one only for the particles that
+/// switched) and `micro_particle_steps` (the work they did), for `summary.json`. An
+/// adaptive run also gets `micro.csv` in `out`: per particle its accumulated equivalent
+/// strain (macro units, the micro one times tau_m), the time it switched (-1: never) and
+/// its particle-steps. Other ranks get None.
+pub fn micro_report<const D: usize>(
+    world: &World,
+    coupler: &Coupler<D>,
+    tau_m: f64,
+    out: &std::path::Path,
+) -> Result<Option<serde_json::Value>> {
+    let batch = coupler.batch();
+    let rows: Vec<[f64; 5]> = coupler
+        .placement()
+        .on_worker(world.rank())
+        .into_iter()
+        .filter_map(|id| batch.model(id).map(|m| (id, m)))
+        .map(|(id, m)| {
+            let (created, strain, at) = match m.switch() {
+                Some(s) => (
+                    s.switched_at.is_some(),
+                    s.strain * tau_m,
+                    s.switched_at.unwrap_or(-1.0),
+                ),
+                None => (m.dt().is_finite(), f64::NAN, -1.0),
+            };
+            [id as f64, created as u8 as f64, strain, at, m.cost() as f64]
+        })
+        .collect();
+    let local = serde_json::to_string(&rows).map_err(|e| crate::Error::Io(e.to_string()))?;
+    let Some(all) = world.gather_strings(&local) else {
+        return Ok(None);
+    };
+    let mut rows: Vec<[f64; 5]> = Vec::new();
+    for text in all {
+        let part: Vec<[Option<f64>; 5]> =
+            serde_json::from_str(&text).map_err(|e| crate::Error::Parallel(e.to_string()))?;
+        rows.extend(part.iter().map(|r| r.map(|x| x.unwrap_or(f64::NAN))));
+    }
+    rows.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let adaptive = rows.iter().any(|r| r[2].is_finite());
+    if adaptive {
+        let mut csv = crate::io::output::Csv::create(
+            &out.join("micro.csv"),
+            &["id", "accumulated_strain", "switched_at", "particle_steps"],
+        )?;
+        for r in &rows {
+            csv.row(&[r[0], r[2], r[3], r[4]])?;
+        }
+        csv.flush()?;
+    }
+    Ok(Some(serde_json::json!({
+        "adaptive": adaptive,
+        "micro_simulations": rows.len(),
+        "micro_simulations_created": rows.iter().filter(|r| r[1] > 0.0).count(),
+        "micro_particle_steps": rows.iter().map(|r| r[4]).sum::<f64>(),
+    })))
 }
 
 /// The coupled polymer source's progress in a checkpoint.
@@ -310,11 +389,27 @@ pub fn realization_of(seed: u64, id: u64, realizations: usize) -> u64 {
 /// This worker's network micro simulations: `coupling.realizations` templates formed in
 /// parallel (template r on rank r mod P, shared as saved states), each macro particle's
 /// simulation a copy of its template with its own random stream (seed, id). Collective.
-fn network_models<const D: usize>(
+fn network_models<const D: usize>(case: &Case, world: &World, mine: &[u64]) -> Result<Models<D>> {
+    use crate::micro::model::MicroModel;
+    let templates = network_templates::<D>(case, world, mine)?;
+    let realizations = case.coupling.as_ref().map_or(1, |c| c.realizations);
+    let mut models: Models<D> = BTreeMap::new();
+    for &id in mine {
+        let mut net = templates[&realization_of(case.seed, id, realizations)].clone();
+        net.reseed(case.seed, id);
+        models.insert(id, Box::new(net));
+    }
+    Ok(models)
+}
+
+/// The network templates (realizations) the macro particles `mine` use, by realization:
+/// `coupling.realizations` formed in parallel (template r on rank r mod P) and shared as
+/// saved states. Collective.
+fn network_templates<const D: usize>(
     case: &Case,
     world: &World,
     mine: &[u64],
-) -> Result<BTreeMap<u64, Box<dyn crate::micro::model::MicroModel<D>>>> {
+) -> Result<BTreeMap<u64, crate::micro::network::Network<D>>> {
     use crate::micro::model::{MicroModel, ModelState};
     let realizations = case.coupling.as_ref().map_or(1, |c| c.realizations);
     let start = Instant::now();
@@ -350,7 +445,6 @@ fn network_models<const D: usize>(
         );
     }
     let mut templates = BTreeMap::new();
-    let mut models: BTreeMap<u64, Box<dyn MicroModel<D>>> = BTreeMap::new();
     for &id in mine {
         let r = realization_of(case.seed, id, realizations);
         if let std::collections::btree_map::Entry::Vacant(slot) = templates.entry(r) {
@@ -359,11 +453,68 @@ fn network_models<const D: usize>(
             })?;
             slot.insert(registry::network_from_state::<D>(case, r, state)?);
         }
-        let mut net = templates[&r].clone();
-        net.reseed(case.seed, id);
-        models.insert(id, Box::new(net));
     }
-    Ok(models)
+    Ok(templates)
+}
+
+/// This worker's adaptive micro simulations `mine` (`coupling.adaptive`): each starts on the
+/// surrogate of `spectrum` and creates its full model only when it switches: for a network
+/// a copy of its template (formed collectively, as for an all-micro run) with its own
+/// random stream (seed, id), else the model the registry builds. With `restart` each is
+/// restored from the checkpoint (a switched one recreates its full model and restores it).
+/// Collective.
+fn adaptive_models<const D: usize>(
+    case: &Case,
+    world: &World,
+    mine: &[u64],
+    network: bool,
+    spectrum: &crate::micro::maxwell::Spectrum,
+    restart: Option<&Checkpoint>,
+) -> Result<Models<D>> {
+    use crate::micro::adaptive::Factory;
+    use crate::micro::model::MicroModel;
+    use std::sync::Arc;
+    let realizations = case.coupling.as_ref().map_or(1, |c| c.realizations);
+    let templates: BTreeMap<u64, Arc<crate::micro::network::Network<D>>> = if network {
+        network_templates::<D>(case, world, mine)?
+            .into_iter()
+            .map(|(r, t)| (r, Arc::new(t)))
+            .collect()
+    } else {
+        BTreeMap::new()
+    };
+    let shared = Arc::new(case.clone());
+    let factory = |id: u64| -> Factory<D> {
+        match templates.get(&realization_of(case.seed, id, realizations)) {
+            Some(t) if network => {
+                let t = t.clone();
+                Arc::new(move |seed, id| {
+                    let mut net = (*t).clone();
+                    net.reseed(seed, id);
+                    Ok(Box::new(net) as Box<dyn MicroModel<D>>)
+                })
+            }
+            _ => {
+                let case = shared.clone();
+                Arc::new(move |_, id| registry::build::<D>(&case, id))
+            }
+        }
+    };
+    let make = |id: u64| -> Result<Box<dyn MicroModel<D>>> {
+        registry::adaptive::<D>(case, spectrum, factory(id), id)?
+            .ok_or_else(|| crate::Error::case("coupling.adaptive", "the case is not adaptive"))
+    };
+    let Some(c) = restart else {
+        return mine.iter().map(|&id| Ok((id, make(id)?))).collect();
+    };
+    let restored = restored_models::<D>(c, mine, |id, state| {
+        let mut m = make(id)?;
+        m.restore(state)?;
+        Ok(m)
+    });
+    let status = restored.as_ref().map(|_| ()).map_err(|e| e.clone());
+    crate::io::checkpoint::agree(&world.comm(), status)?;
+    restored
 }
 
 /// What the macro ranks of a coupled run see.

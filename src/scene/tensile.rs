@@ -199,6 +199,7 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
         (Some(c), Some(st)) => Some((c, CoupledState::parse(&st.source)?)),
         _ => None,
     };
+    let tau_m = case.coupling_scaling()?.tau_m;
     let mut coupler = coupled::coupler::<2>(case, world, roles.transport, n_polymer, out, from)?;
     coupler.stop_flag = Some(checkpoints::stop_flag());
     let Some(comm) = roles.macro_comm else {
@@ -210,6 +211,7 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
             let header = ck.header(0.0, step, String::new());
             ck.write(&header, &part).map(|_| ())
         })?;
+        coupled::micro_report(world, &coupler, tau_m, out)?;
         return Ok(None);
     };
     let mut source = coupled::CoupledPolymer::new(&mut coupler);
@@ -224,9 +226,18 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
     );
     let costs = source.costs();
     // A stop on a signal is a clean end for the workers.
-    coupler.finish(r.is_ok() || matches!(r, Err(crate::Error::Interrupted(_))));
+    let clean = r.is_ok() || matches!(r, Err(crate::Error::Interrupted(_)));
+    coupler.finish(clean);
+    // The workers report after a clean end only.
+    let report = match clean {
+        true => coupled::micro_report(world, &coupler, tau_m, out)?,
+        false => None,
+    };
     let mut v = r?;
     v["coupling"] = serde_json::json!(costs);
+    if let Some(report) = report {
+        v["micro"] = report;
+    }
     Ok(writes.then_some(v))
 }
 
