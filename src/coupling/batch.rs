@@ -2,7 +2,7 @@
 //!
 //! Request from a macro rank: `[status, (id, L_11 .. L_DD)*]` with L the macro velocity
 //! gradient (column-major). Reply: `[status, cost, (id, pi_11 .. pi_DD, broken_fraction)*]`
-//! with cost the worker's micro particle-steps so far and pi the macro polymer stress
+//! with cost the worker's micro particle-steps so far in this run and pi the macro polymer stress
 //! alpha tau_m <pi'> (already scaled).
 
 use super::transport::{CHECKPOINT, FAILED, GO, STOP};
@@ -94,6 +94,9 @@ pub struct MicroBatch<const D: usize> {
     failed: Option<Error>,
     /// Wall time spent advancing micro simulations [s].
     pub busy_seconds: f64,
+    /// [`Self::cost`] when the batch was built or restored: copies of a network template
+    /// inherit its formation steps, which this run did not spend on them.
+    cost_at_start: u64,
     /// Test hook: (macro particle, time) from which that micro simulation fails.
     pub inject_failure: Option<(u64, f64)>,
     /// Micro box snapshots written after the intervals (`output.micro_boxes`).
@@ -107,7 +110,9 @@ impl<const D: usize> MicroBatch<D> {
         scaling: Scaling,
         rank: usize,
     ) -> Self {
+        let cost_at_start = models.values().map(|m| m.cost()).sum();
         MicroBatch {
+            cost_at_start,
             models,
             scaling,
             rank,
@@ -131,6 +136,11 @@ impl<const D: usize> MicroBatch<D> {
     /// Particle-steps done so far by all micro simulations of the batch.
     pub fn cost(&self) -> u64 {
         self.models.values().map(|m| m.cost()).sum()
+    }
+
+    /// Particle-steps of this run (since the batch was built or restored).
+    pub fn run_cost(&self) -> u64 {
+        self.cost() - self.cost_at_start
     }
 
     /// The micro simulation of macro particle `id`.
@@ -202,7 +212,7 @@ impl<const D: usize> MicroBatch<D> {
         if self.failed.is_some() {
             return (vec![vec![FAILED]; requests.len()], Outcome::Go);
         }
-        let cost = self.cost() as f64;
+        let cost = self.run_cost() as f64;
         replies.iter_mut().for_each(|r| r[1] = cost);
         (replies, Outcome::Go)
     }
