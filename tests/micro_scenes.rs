@@ -199,3 +199,20 @@ fn network_saos_does_not_depend_on_the_rank_count() {
     assert_eq!(tables[0], tables[1], "1 vs 2 ranks");
     assert_eq!(tables[0], tables[2], "1 vs 3 ranks");
 }
+
+#[test]
+fn dumbbells_in_planar_extension_follow_oldroyd_b() {
+    // A 2D `flow.gradient` (once a panic: the summary read it as 3 x 3). Steady planar
+    // extension of an Oldroyd-B fluid at Wi = lambda rate = 0.1: sigma_yy - sigma_xx =
+    // 2 eta_p rate (1/(1 - 2 Wi) + 1/(1 + 2 Wi)) = 0.41667, so n1 = sxx - syy = -0.41667.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let case = std::fs::read_to_string(root.join("cases/micro/shear-dumbbell.toml")).unwrap();
+    let case = case.replace("shear_rate = 0.5", "gradient = [[-0.1, 0.0], [0.0, 0.1]]");
+    // Averaged from t = 5 (transient below 0.5%) to 40: about 1% statistical error.
+    let out = run(&case, &["time.t_end=40"], "ext");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let n1 = s["final"]["n1"].as_f64().unwrap();
+    let expect = -2.0 * 0.1 * (1.0 / 0.8 + 1.0 / 1.2);
+    assert!((n1 / expect - 1.0).abs() < 0.04, "n1 {n1} against {expect}");
+}

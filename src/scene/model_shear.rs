@@ -56,7 +56,11 @@ pub fn run(case: &Case, world: &World, out: &Path) -> Result<Option<serde_json::
 
 /// Means over replicas; the error is their spread when there are several.
 fn summarize(case: &Case, rs: &[ModelShear]) -> serde_json::Value {
-    let rate = setup::Schedule::<3>::from_case(case).max_rate();
+    // The schedule in the case's dimension (a 2D `flow.gradient` has 2 x 2 entries).
+    let rate = match case.dim {
+        2 => setup::Schedule::<2>::from_case(case).max_rate(),
+        _ => setup::Schedule::<3>::from_case(case).max_rate(),
+    };
     let n = rs.len() as f64;
     let sxy = rs.iter().map(|r| r.sxy).sum::<f64>() / n;
     let err = if rs.len() > 1 {
