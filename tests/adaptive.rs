@@ -5,6 +5,8 @@
 //! restart of an adaptive run, with switched and unswitched particles in the checkpoint,
 //! continues bit for bit.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 const CASE: &str = "cases/validation/tensile-network.toml";
@@ -56,16 +58,14 @@ fn run(out: &Path, extra: &[&str]) -> String {
 
 /// `micro.csv` rows: (id, accumulated strain, switched_at).
 fn switches(out: &Path) -> Vec<(u64, f64, f64)> {
-    let text = std::fs::read_to_string(out.join("micro.csv")).unwrap();
-    let mut lines = text.lines();
-    assert_eq!(
-        lines.next(),
-        Some("id,accumulated_strain,switched_at,particle_steps")
-    );
-    lines
-        .map(|l| {
-            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
-            (v[0] as u64, v[1], v[2])
+    common::micro_csv(out)
+        .iter()
+        .map(|v| {
+            (
+                v[0].parse().unwrap(),
+                v[1].parse().unwrap(),
+                v[2].parse().unwrap(),
+            )
         })
         .collect()
 }

@@ -92,6 +92,13 @@ fn full_case() -> Case {
                 lambda: vec![0.1, 1.0],
                 eta_s: 0.5,
             }),
+            regions: vec![RegionSpec {
+                model: RegionModel::Maxwell,
+                y_min: 0.0,
+                y_max: 0.5,
+                x_min: Some(0.0),
+                x_max: Some(1.0),
+            }],
         }),
         saos: Some(SaosSpec {
             gamma0: 0.1,
@@ -304,6 +311,7 @@ const STRUCT_SECTIONS: &[(&str, &str)] = &[
     ("OldroydBSpec", "micro.oldroyd_b"),
     ("DumbbellSpec", "micro.dumbbell"),
     ("NetworkSpec", "micro.network"),
+    ("RegionSpec", "micro.regions[]"),
     ("SaosSpec", "saos"),
     ("CalibrateSpec", "calibrate"),
     ("ChannelSpec", "channel"),

@@ -377,23 +377,14 @@ pub fn build<const D: usize>(p: &TensileParams, comm: Comm) -> Result<Film<D>> {
     }
     let vol = dx.powi(D as i32 - 1) * dy;
     let m = p.rho0 * vol;
-    let across: Vec<usize> = (0..D).filter(|&k| k != 1).collect();
-    let ntrans = nx.pow(D as u32 - 1);
     let mut particles = Particles::default();
     let mut rows = vec![Vec::new(); ny];
-    for t in 0..ntrans {
-        let mut x = Vector::<D>::zeros();
-        let mut rem = t;
-        for &k in &across {
-            x[k] = ((rem % nx) as f64 + 0.5) * dx;
-            rem /= nx;
-        }
-        for (k, row) in rows.iter_mut().enumerate() {
-            x[1] = (k as f64 + 0.5) * dy;
+    for column in fluid_positions::<D>(p)?.chunks(ny) {
+        for (row, &x) in rows.iter_mut().zip(column) {
             row.push(particles.fluid.len() as u32);
             particles.fluid.push((x, initial_velocity(p, &x), m));
         }
-        particles.push_wall_layers(x, nw, dy, p.length, m);
+        particles.push_wall_layers(column[0], nw, dy, p.length, m);
     }
     let mut up = Vector::<D>::zeros();
     up[1] = 1.0;
@@ -679,6 +670,28 @@ fn initial_velocity<const D: usize>(p: &TensileParams, x: &Vector<D>) -> Vector<
         }
     }
     v
+}
+
+/// Initial positions of the fluid particles of the film of `p`, indexed by global id:
+/// column by column across (axis 0, then axis 2), row by row along the pull within a column,
+/// at ((i + 1/2) dx, (k + 1/2) dy) from the film's bottom-left corner [length].
+pub fn fluid_positions<const D: usize>(p: &TensileParams) -> Result<Vec<Vector<D>>> {
+    let (dx, dy, ny, nx, _) = lattice(p)?;
+    let across: Vec<usize> = (0..D).filter(|&k| k != 1).collect();
+    let mut out = Vec::with_capacity(nx.pow(D as u32 - 1) * ny);
+    for t in 0..nx.pow(D as u32 - 1) {
+        let mut x = Vector::<D>::zeros();
+        let mut rem = t;
+        for &k in &across {
+            x[k] = ((rem % nx) as f64 + 0.5) * dx;
+            rem /= nx;
+        }
+        for k in 0..ny {
+            x[1] = (k as f64 + 0.5) * dy;
+            out.push(x);
+        }
+    }
+    Ok(out)
 }
 
 /// Number of fluid particles of the film of `p` in D dimensions (global ids 0..count).

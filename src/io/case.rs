@@ -439,6 +439,79 @@ pub struct MicroSpec {
     /// coupling.adaptive).
     #[serde(default)]
     pub maxwell: Option<MaxwellSpec>,
+    /// Micro models by region of the film (scene `tensile`): the first region holding a
+    /// particle's initial position gives its model; particles outside every region run
+    /// micro.model.
+    #[serde(default)]
+    pub regions: Vec<RegionSpec>,
+}
+
+/// A box of the tensile film in its initial coordinates (origin at the film's bottom-left
+/// corner: x across in [0, tensile.width], y along the pull in [0, tensile.length], the
+/// bottom wall's surface at y = 0); a particle belongs to it when its initial position does
+/// (bounds inclusive) and keeps its model as it moves.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionSpec {
+    /// Model of the region's particles: `none`, `maxwell` (needs [micro.maxwell]),
+    /// `oldroyd_b` (needs [micro.oldroyd_b]) or `full` (micro.model, adaptive with
+    /// coupling.adaptive).
+    pub model: RegionModel,
+    /// Lower bound of the initial y [length].
+    pub y_min: f64,
+    /// Upper bound of the initial y [length].
+    pub y_max: f64,
+    /// Lower bound of the initial x [length]; absent: no bound.
+    #[serde(default)]
+    pub x_min: Option<f64>,
+    /// Upper bound of the initial x [length]; absent: no bound.
+    #[serde(default)]
+    pub x_max: Option<f64>,
+}
+
+/// Models a region can assign.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RegionModel {
+    /// No polymer stress.
+    None,
+    /// The [micro.maxwell] surrogate.
+    Maxwell,
+    /// The [micro.oldroyd_b] model.
+    OldroydB,
+    /// The case's micro.model (and adaptive rule).
+    Full,
+}
+
+impl RegionModel {
+    /// The cheap closed-form model this names (None for `full`).
+    pub fn cheap(self) -> Option<ModelKind> {
+        match self {
+            RegionModel::None => Some(ModelKind::None),
+            RegionModel::Maxwell => Some(ModelKind::Maxwell),
+            RegionModel::OldroydB => Some(ModelKind::OldroydB),
+            RegionModel::Full => None,
+        }
+    }
+
+    /// The name a case gives it.
+    pub fn name(self) -> &'static str {
+        match self {
+            RegionModel::None => "none",
+            RegionModel::Maxwell => "maxwell",
+            RegionModel::OldroydB => "oldroyd_b",
+            RegionModel::Full => "full",
+        }
+    }
+}
+
+impl RegionSpec {
+    /// Whether the initial position (`x`, `y`) [length] lies in the region.
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        let lo = self.x_min.unwrap_or(f64::NEG_INFINITY);
+        let hi = self.x_max.unwrap_or(f64::INFINITY);
+        (self.y_min..=self.y_max).contains(&y) && (lo..=hi).contains(&x)
+    }
 }
 
 /// Multi-mode upper-convected Maxwell model: fitted to a SAOS curve (`saos`) or given mode

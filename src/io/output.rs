@@ -35,7 +35,12 @@ impl Csv {
 
     /// Append one row; refuses non-finite values with a message naming the file and column.
     pub fn row(&mut self, values: &[f64]) -> Result<()> {
-        debug_assert_eq!(values.len(), self.columns);
+        self.row_values(values, None)
+    }
+
+    /// One row of `values`, then the text column `label` if any.
+    fn row_values(&mut self, values: &[f64], label: Option<&str>) -> Result<()> {
+        debug_assert_eq!(values.len() + label.is_some() as usize, self.columns);
         if let Some(k) = values.iter().position(|v| !v.is_finite()) {
             return Err(Error::numerics(format!(
                 "non-finite value {} in column {} of `{}`; refusing to write it",
@@ -45,11 +50,20 @@ impl Csv {
             )));
         }
         let line: Vec<String> = values.iter().map(|v| format!("{v}")).collect();
-        writeln!(self.w, "{}", line.join(","))?;
+        match label {
+            Some(text) => writeln!(self.w, "{},{text}", line.join(","))?,
+            None => writeln!(self.w, "{}", line.join(","))?,
+        }
         if self.last_flush.elapsed() > FLUSH_EVERY {
             self.flush()?;
         }
         Ok(())
+    }
+
+    /// Append one row of `values` and a last, text column `label` (a name without commas).
+    pub fn row_labelled(&mut self, values: &[f64], label: &str) -> Result<()> {
+        debug_assert!(!label.contains([',', '\n']));
+        self.row_values(values, Some(label))
     }
 
     /// Flush buffered rows to disk.

@@ -155,6 +155,14 @@ pub const SECTIONS: &[SectionDoc] = &[
               coupling.adaptive).",
     },
     SectionDoc {
+        path: "micro.regions[]",
+        required: false,
+        array: true,
+        doc: "Micro models by region of the film (scene `tensile`): the first region holding a \
+              particle's initial position gives its model; particles outside every region run \
+              micro.model.",
+    },
+    SectionDoc {
         path: "saos",
         required: false,
         array: false,
@@ -232,6 +240,8 @@ pub const FIELD_FORMATS: &[&str] = &["xdmf", "vtk", "both"];
 pub const KERNELS: &[&str] = &["lucy", "wendland_c2"];
 /// Micro model names accepted by `micro.model`.
 pub const MODELS: &[&str] = &["none", "oldroyd_b", "dumbbell", "network", "maxwell"];
+/// Models accepted by `micro.regions[].model`.
+pub const REGION_MODELS: &[&str] = &["none", "maxwell", "oldroyd_b", "full"];
 /// Spring laws accepted by `micro.dumbbell.spring`.
 pub const SPRINGS: &[&str] = &["hookean", "fene_p", "fene"];
 
@@ -675,6 +685,42 @@ pub const KEYS: &[KeyDoc] = &[
         Some("0.0"),
         ">= 0; not with saos (the fit has its own)",
         "Newtonian viscosity eta_s besides the given modes [viscosity].",
+    ),
+    // [[micro.regions]]
+    required(
+        "micro.regions[].model",
+        Choice(REGION_MODELS),
+        "`none`, `maxwell` (needs [micro.maxwell]), `oldroyd_b` (needs [micro.oldroyd_b]), \
+         `full`",
+        "Model of the region's particles: `none`, `maxwell` (needs [micro.maxwell]), \
+         `oldroyd_b` (needs [micro.oldroyd_b]) or `full` (micro.model, adaptive with \
+         coupling.adaptive).",
+    ),
+    required(
+        "micro.regions[].y_min",
+        Float,
+        "finite",
+        "Lower bound of the initial y [length].",
+    ),
+    required(
+        "micro.regions[].y_max",
+        Float,
+        "finite, > y_min",
+        "Upper bound of the initial y [length].",
+    ),
+    key(
+        "micro.regions[].x_min",
+        Float,
+        None,
+        "finite",
+        "Lower bound of the initial x [length]; absent: no bound.",
+    ),
+    key(
+        "micro.regions[].x_max",
+        Float,
+        None,
+        "finite, > x_min",
+        "Upper bound of the initial x [length]; absent: no bound.",
     ),
     // [saos]
     key(

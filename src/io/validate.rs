@@ -4,7 +4,7 @@
 
 use super::case::{
     AdaptiveSpec, Case, DumbbellSpec, FlowSegment, MaxwellSpec, MicroSpec, ModelKind, NetworkSpec,
-    OldroydBSpec, SaosSpec, SceneKind, SpringKind, TensileSpec,
+    OldroydBSpec, RegionModel, SaosSpec, SceneKind, SpringKind, TensileSpec,
 };
 use super::reference::{self, KeyType};
 use crate::{Error, Result};
@@ -1351,8 +1351,9 @@ impl Case {
             ("maxwell", m.maxwell.is_some()),
         ];
         let adaptive = self.coupling.as_ref().is_some_and(|c| c.adaptive.is_some());
+        let in_region = |name: &str| m.regions.iter().any(|r| r.model.name() == name);
         for (name, given) in tables {
-            if given && name != model && !(adaptive && name == "maxwell") {
+            if given && name != model && !(adaptive && name == "maxwell") && !in_region(name) {
                 return Err(Error::case(
                     format!("micro.{name}"),
                     format!(
@@ -1403,6 +1404,71 @@ impl Case {
             (m.model, adaptive, &m.maxwell)
         {
             validate_maxwell(x)?;
+        }
+        self.validate_regions(m)
+    }
+
+    /// [[micro.regions]]: a coupled tensile film, finite ordered bounds, and each cheap
+    /// model's table (checked here when micro.model does not use it). Whether a region
+    /// holds any particle needs the geometry: `scene::regions` warns.
+    fn validate_regions(&self, m: &MicroSpec) -> Result<()> {
+        if m.regions.is_empty() {
+            return Ok(());
+        }
+        if self.scene != SceneKind::Tensile {
+            return Err(Error::case(
+                "micro.regions",
+                format!(
+                    "micro.regions: only scene tensile (its film has initial coordinates to \
+                     place the regions in), not `{}`",
+                    scene_name(self.scene)
+                ),
+            ));
+        }
+        if !self.is_coupled() {
+            return Err(Error::case(
+                "micro.regions",
+                "micro.regions assigns micro models to the particles of a coupled film: give \
+                 a [coupling] table (or remove micro.regions)",
+            ));
+        }
+        for (k, r) in m.regions.iter().enumerate() {
+            let at = |key: &str| format!("micro.regions[{k}].{key}");
+            for (key, lo, hi) in [("y", Some(r.y_min), Some(r.y_max)), ("x", r.x_min, r.x_max)] {
+                for (bound, v) in [("min", lo), ("max", hi)] {
+                    if let Some(v) = v {
+                        finite(&at(&format!("{key}_{bound}")), v)?;
+                    }
+                }
+                if let (Some(lo), Some(hi)) = (lo, hi) {
+                    if hi <= lo {
+                        return Err(Error::case(
+                            at(&format!("{key}_max")),
+                            format!("must be > {key}_min = {lo}, got {hi}"),
+                        ));
+                    }
+                }
+            }
+            let name = r.model.name();
+            let missing = match r.model {
+                RegionModel::Maxwell => m.maxwell.is_none(),
+                RegionModel::OldroydB => m.oldroyd_b.is_none(),
+                RegionModel::None | RegionModel::Full => false,
+            };
+            if missing {
+                return Err(Error::case(
+                    format!("micro.{name}"),
+                    format!("{} = \"{name}\" needs a [micro.{name}] table", at("model")),
+                ));
+            }
+        }
+        let uses =
+            |kind| m.model != kind && m.regions.iter().any(|r| r.model.cheap() == Some(kind));
+        if let (true, Some(x)) = (uses(ModelKind::Maxwell), &m.maxwell) {
+            validate_maxwell(x)?;
+        }
+        if let (true, Some(o)) = (uses(ModelKind::OldroydB), &m.oldroyd_b) {
+            validate_oldroyd_b(o)?;
         }
         Ok(())
     }

@@ -20,13 +20,27 @@ pub fn build<const D: usize>(case: &Case, id: u64) -> Result<Box<dyn MicroModel<
         .micro
         .as_ref()
         .ok_or_else(|| Error::case("micro", "this scene needs a [micro] table"))?;
+    build_kind(case, micro.model, id)
+}
+
+/// Model `kind` with the parameters of `case` for macro particle `id` (a region's model may
+/// differ from micro.model).
+pub fn build_kind<const D: usize>(
+    case: &Case,
+    kind: ModelKind,
+    id: u64,
+) -> Result<Box<dyn MicroModel<D>>> {
+    let micro = case
+        .micro
+        .as_ref()
+        .ok_or_else(|| Error::case("micro", "this scene needs a [micro] table"))?;
     let missing = |table: &str| {
         Error::case(
             format!("micro.{table}"),
-            format!("micro.model = \"{table}\" needs [micro.{table}]"),
+            format!("model `{table}` needs [micro.{table}]"),
         )
     };
-    Ok(match micro.model {
+    Ok(match kind {
         ModelKind::None => Box::new(NoPolymer::<D>::new()),
         ModelKind::OldroydB => {
             let p = micro

@@ -145,7 +145,9 @@ fn run_coupled<const D: usize>(
     coupled::check_coupling_interval(case, p.h_factor * p.height / p.ny as f64, p.rho0)?;
     let n_polymer = fluid_count::<D>(p) as u64;
     let roles = coupled::roles(case, world, n_polymer as usize)?;
-    let mut coupler = coupled::coupler::<D>(case, world, roles.transport, n_polymer, out, None)?;
+    let uniform = super::regions::Assignment::uniform();
+    let mut coupler =
+        coupled::coupler::<D>(case, world, roles.transport, n_polymer, out, None, &uniform)?;
     let Some(comm) = roles.macro_comm else {
         coupler.serve_until_stop(&mut |_, _| {
             Err(crate::Error::Parallel(
@@ -236,7 +238,10 @@ fn plan_in<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
         let eta0 = p.eta + case.macro_polymer_viscosity().unwrap_or(0.0);
         let rate =
             (p.wall_speed / p.height).abs() + p.rho0 * p.body.abs() * p.height / (2.0 * eta0);
-        lines.extend(coupled::plan_lines::<D>(case, h, p.rho0, rate, n_fluid)?);
+        let uniform = super::regions::Assignment::uniform();
+        lines.extend(coupled::plan_lines::<D>(
+            case, h, p.rho0, rate, n_fluid, &uniform,
+        )?);
     }
     Ok(lines)
 }

@@ -15,6 +15,7 @@ use crate::io::checkpoint::Checkpoint;
 use crate::io::Case;
 use crate::micro::registry;
 use crate::parallel::{Roles, World};
+use crate::scene::regions::Assignment;
 use crate::Result;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -85,13 +86,15 @@ pub fn check_coupling_interval(case: &Case, h: f64, rho: f64) -> Result<()> {
 
 /// Lines of `--check` for a coupled scene: the scaling, the coupling's stability number, the
 /// Weissenberg numbers at the scene's largest rate `rate_max` [1/time] and the cost estimate
-/// for `n_polymer` micro simulations. Also runs [`check_coupling_interval`].
+/// for `n_polymer` micro simulations (those `assignment` puts on cheap models cost nothing).
+/// Also runs [`check_coupling_interval`].
 pub fn plan_lines<const D: usize>(
     case: &Case,
     h: f64,
     rho: f64,
     rate_max: f64,
     n_polymer: usize,
+    assignment: &Assignment,
 ) -> Result<Vec<(String, String)>> {
     check_coupling_interval(case, h, rho)?;
     check_micro_boxes(case, n_polymer as u64)?;
@@ -105,6 +108,7 @@ pub fn plan_lines<const D: usize>(
     let micro = case.micro.as_ref();
     let lambda = case.micro_parameters().map(|(_, lambda)| lambda);
     let fmt = |x: Option<f64>| x.map_or("unknown".to_string(), |v| format!("{v:.4}"));
+    let n_full = assignment.full_count(n_polymer as u64);
     // Micro particle-steps per unit of (micro = macro) time, per simulation.
     let per_sim = match micro.map(|m| m.model) {
         Some(crate::io::case::ModelKind::Dumbbell) => micro
@@ -134,7 +138,13 @@ pub fn plan_lines<const D: usize>(
                 fmt(lambda.map(|l| l * rate_max / scaling.tau_m))
             ),
         ),
-        ("micro simulations".into(), n_polymer.to_string()),
+        (
+            "micro simulations".into(),
+            match n_polymer - n_full {
+                0 => n_polymer.to_string(),
+                cheap => format!("{n_full} (and {cheap} particles on cheap region models)"),
+            },
+        ),
         (
             "cost estimate".into(),
             per_sim.map_or("unknown".into(), |r| {
@@ -145,7 +155,7 @@ pub fn plan_lines<const D: usize>(
                 };
                 format!(
                     "{:.3e} micro particle-steps per unit macro time{adaptive}",
-                    r * n_polymer as f64
+                    r * n_full as f64
                 )
             }),
         ),
@@ -179,6 +189,10 @@ pub fn check_micro_boxes(case: &Case, n_polymer: u64) -> Result<()> {
 ///
 /// With `restart`, every micro simulation is restored from the checkpoint instead (wherever
 /// it was placed when written) and the coupling continues from the saved progress.
+///
+/// `assignment` puts some particles on cheap region models: they never create a micro
+/// simulation and weigh almost nothing in the placement (every full one costs the same:
+/// same model, same size).
 pub fn coupler<const D: usize>(
     case: &Case,
     world: &World,
@@ -186,6 +200,7 @@ pub fn coupler<const D: usize>(
     n_polymer: u64,
     out: &std::path::Path,
     restart: Option<(&Checkpoint, CoupledState)>,
+    assignment: &Assignment,
 ) -> Result<Coupler<D>> {
     check_micro_boxes(case, n_polymer)?;
     let scaling = case.coupling_scaling()?;
@@ -194,61 +209,32 @@ pub fn coupler<const D: usize>(
         .as_ref()
         .map(|c| c.t_coupling)
         .unwrap_or(f64::NAN);
-    // Every micro simulation of a case costs the same (same model, same size).
-    let sims: Vec<(u64, f64)> = (0..n_polymer).map(|id| (id, 1.0)).collect();
+    let sims: Vec<(u64, f64)> = (0..n_polymer).map(|id| (id, assignment.cost(id))).collect();
     let placement = Placement::balanced(&sims, &vec![1.0; world.size()]);
     if world.rank() == 0 {
         log::info!(
-            "placement: {} micro simulations on {} worker(s), per worker {:?}",
+            "placement: {} micro simulations on {} worker(s), estimated cost per worker \
+             {:?} (a full micro simulation 1)",
             placement.len(),
             world.size(),
             placement
                 .load()
                 .iter()
-                .map(|&l| l as u64)
+                .map(|&l| (l * 100.0).round() / 100.0)
                 .collect::<Vec<_>>()
         );
     }
     let start = Instant::now();
-    let mine = placement.on_worker(world.rank());
-    let network = case
-        .micro
-        .as_ref()
-        .is_some_and(|m| m.model == crate::io::case::ModelKind::Network);
-    let spectrum = registry::adaptive_spectrum(case)?;
-    let models = if let Some(spectrum) = &spectrum {
-        adaptive_models::<D>(
-            case,
-            world,
-            &mine,
-            network,
-            spectrum,
-            restart.as_ref().map(|r| r.0),
-        )?
-    } else if let Some((c, _)) = &restart {
-        let restored = restored_models::<D>(c, &mine, |id, state| {
-            if network {
-                Ok(Box::new(registry::network_from_state::<D>(
-                    case, id, state,
-                )?))
-            } else {
-                let mut m = registry::build::<D>(case, id)?;
-                m.restore(state)?;
-                Ok(m)
-            }
-        });
-        let status = restored.as_ref().map(|_| ()).map_err(|e| e.clone());
-        crate::io::checkpoint::agree(&world.comm(), status)?;
-        restored?
-    } else if network {
-        network_models::<D>(case, world, &mine)?
-    } else {
-        let mut models = BTreeMap::new();
-        for id in mine {
-            models.insert(id, registry::build::<D>(case, id)?);
-        }
-        models
-    };
+    let (cheap, mine): (Vec<u64>, Vec<u64>) = placement
+        .on_worker(world.rank())
+        .into_iter()
+        .partition(|&id| assignment.cheap(id).is_some());
+    let checkpoint = restart.as_ref().map(|r| r.0);
+    let mut models = cheap_models::<D>(case, world, assignment, &cheap, checkpoint)?;
+    // All ranks know the assignment, so all skip (or all join) the collective formation.
+    if assignment.full_count(n_polymer) > 0 {
+        models.append(&mut full_models::<D>(case, world, &mine, checkpoint)?);
+    }
     if world.rank() == 0 {
         log::info!(
             "micro simulations of rank 0 built in {:.2} s",
@@ -282,9 +268,88 @@ pub fn coupler<const D: usize>(
 /// A worker's micro simulations by macro particle id.
 type Models<const D: usize> = BTreeMap<u64, Box<dyn crate::micro::model::MicroModel<D>>>;
 
+/// This worker's particles `mine` on micro.model (adaptive with `coupling.adaptive`),
+/// built, or restored from `restart`. Collective.
+fn full_models<const D: usize>(
+    case: &Case,
+    world: &World,
+    mine: &[u64],
+    restart: Option<&Checkpoint>,
+) -> Result<Models<D>> {
+    let network = case
+        .micro
+        .as_ref()
+        .is_some_and(|m| m.model == crate::io::case::ModelKind::Network);
+    if let Some(spectrum) = registry::adaptive_spectrum(case)? {
+        return adaptive_models::<D>(case, world, mine, network, &spectrum, restart);
+    }
+    if let Some(c) = restart {
+        return restored_models::<D>(world, c, mine, |id, state| {
+            if network {
+                Ok(Box::new(registry::network_from_state::<D>(
+                    case, id, state,
+                )?))
+            } else {
+                let mut m = registry::build::<D>(case, id)?;
+                m.restore(state)?;
+                Ok(m)
+            }
+        });
+    }
+    if network {
+        return network_models::<D>(case, world, mine);
+    }
+    mine.iter()
+        .map(|&id| Ok((id, registry::build::<D>(case, id)?)))
+        .collect()
+}
+
+/// This worker's particles `mine` on the cheap models `assignment` gives them (closed
+/// forms: no micro simulation), built, or restored from `restart` (collective then). The
+/// Maxwell spectrum is fitted once, on every rank alike.
+fn cheap_models<const D: usize>(
+    case: &Case,
+    world: &World,
+    assignment: &Assignment,
+    mine: &[u64],
+    restart: Option<&Checkpoint>,
+) -> Result<Models<D>> {
+    use crate::io::case::ModelKind;
+    use crate::micro::model::MicroModel;
+    let maxwell = case.micro.as_ref().and_then(|m| {
+        m.regions
+            .iter()
+            .any(|r| r.model.cheap() == Some(ModelKind::Maxwell))
+            .then_some(m.maxwell.as_ref())
+            .flatten()
+    });
+    let spectrum = maxwell.map(registry::maxwell_spectrum).transpose()?;
+    let make = |id: u64| -> Result<Box<dyn MicroModel<D>>> {
+        match (assignment.cheap(id), &spectrum) {
+            (Some(ModelKind::Maxwell), Some(s)) => Ok(Box::new(
+                crate::micro::maxwell::Maxwell::<D>::new(s.clone())?,
+            )),
+            (Some(kind), _) => registry::build_kind::<D>(case, kind, id),
+            (None, _) => Err(crate::Error::Parallel(format!(
+                "particle {id} has no cheap model"
+            ))),
+        }
+    };
+    match restart {
+        Some(c) => restored_models::<D>(world, c, mine, |id, state| {
+            let mut m = make(id)?;
+            m.restore(state)?;
+            Ok(m)
+        }),
+        None => mine.iter().map(|&id| Ok((id, make(id)?))).collect(),
+    }
+}
+
 /// This worker's micro simulations `mine` restored from checkpoint `c`, each built from its
-/// saved state by `make(id, state)`.
+/// saved state by `make(id, state)`, every rank agreeing on success (a failure on one stops
+/// all). Collective.
 fn restored_models<const D: usize>(
+    world: &World,
     c: &Checkpoint,
     mine: &[u64],
     make: impl Fn(
@@ -292,38 +357,47 @@ fn restored_models<const D: usize>(
         &crate::micro::model::ModelState,
     ) -> Result<Box<dyn crate::micro::model::MicroModel<D>>>,
 ) -> Result<Models<D>> {
-    use crate::micro::model::{MicroModel, ModelState};
-    let index = c.micro_index()?;
-    let mut models: BTreeMap<u64, Box<dyn MicroModel<D>>> = BTreeMap::new();
-    for &id in mine {
-        let entry = index.get(&id).ok_or_else(|| {
-            crate::Error::Io(format!(
-                "checkpoint `{}` holds no micro simulation of macro particle {id}",
-                c.path().display()
-            ))
-        })?;
-        let state = ModelState::from_bytes(&c.micro_state(*entry)?)?;
-        let model: Box<dyn MicroModel<D>> = make(id, &state)?;
-        models.insert(id, model);
-    }
-    Ok(models)
+    let restored = (|| -> Result<Models<D>> {
+        use crate::micro::model::{MicroModel, ModelState};
+        let index = c.micro_index()?;
+        let mut models: BTreeMap<u64, Box<dyn MicroModel<D>>> = BTreeMap::new();
+        for &id in mine {
+            let entry = index.get(&id).ok_or_else(|| {
+                crate::Error::Io(format!(
+                    "checkpoint `{}` holds no micro simulation of macro particle {id}",
+                    c.path().display()
+                ))
+            })?;
+            let state = ModelState::from_bytes(&c.micro_state(*entry)?)?;
+            let model: Box<dyn MicroModel<D>> = make(id, &state)?;
+            models.insert(id, model);
+        }
+        Ok(models)
+    })();
+    let status = restored.as_ref().map(|_| ()).map_err(|e| e.clone());
+    crate::io::checkpoint::agree(&world.comm(), status)?;
+    restored
 }
 
 /// The micro simulations of a coupled run, gathered on rank 0 (point to point; every rank
 /// calls it once its coupling has ended normally): `micro_simulations_created` (an
 /// all-micro run creates one per particle, an adaptive one only for the particles that
-/// switched) and `micro_particle_steps` (the work they did), for `summary.json`. An
-/// adaptive run also gets `micro.csv` in `out`: per particle its accumulated equivalent
-/// strain (macro units, the micro one times tau_m), the time it switched (-1: never) and
-/// its particle-steps. Other ranks get None.
+/// switched, a cheap region model never) and, with regions, each region's model and
+/// particle count, for `summary.json`. An adaptive run or one with regions also gets
+/// `micro.csv` in `out`: per particle its accumulated equivalent strain (macro units, the
+/// micro one times tau_m; -1 when its model is not adaptive), the time it switched (-1:
+/// never), its particle-steps, its region (-1: outside every region) and the model it
+/// runs. Other ranks get None.
 pub fn micro_report<const D: usize>(
     world: &World,
     coupler: &Coupler<D>,
     tau_m: f64,
     out: &std::path::Path,
+    assignment: &Assignment,
 ) -> Result<Option<serde_json::Value>> {
+    type Row = ([f64; 5], String);
     let batch = coupler.batch();
-    let rows: Vec<[f64; 5]> = coupler
+    let rows: Vec<Row> = coupler
         .placement()
         .on_worker(world.rank())
         .into_iter()
@@ -337,36 +411,56 @@ pub fn micro_report<const D: usize>(
                 ),
                 None => (m.dt().is_finite(), f64::NAN, -1.0),
             };
-            [id as f64, created as u8 as f64, strain, at, m.cost() as f64]
+            let row = [id as f64, created as u8 as f64, strain, at, m.cost() as f64];
+            (row, m.name().to_string())
         })
         .collect();
     let local = serde_json::to_string(&rows).map_err(|e| crate::Error::Io(e.to_string()))?;
     let Some(all) = world.gather_strings(&local) else {
         return Ok(None);
     };
-    let mut rows: Vec<[f64; 5]> = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
     for text in all {
-        let part: Vec<[Option<f64>; 5]> =
+        let part: Vec<([Option<f64>; 5], String)> =
             serde_json::from_str(&text).map_err(|e| crate::Error::Parallel(e.to_string()))?;
-        rows.extend(part.iter().map(|r| r.map(|x| x.unwrap_or(f64::NAN))));
+        rows.extend(
+            part.into_iter()
+                .map(|(r, name)| (r.map(|x| x.unwrap_or(f64::NAN)), name)),
+        );
     }
-    rows.sort_by(|a, b| a[0].total_cmp(&b[0]));
-    let adaptive = rows.iter().any(|r| r[2].is_finite());
-    if adaptive {
+    rows.sort_by(|a, b| a.0[0].total_cmp(&b.0[0]));
+    let adaptive = rows.iter().any(|r| r.0[2].is_finite());
+    let regions = assignment.summary();
+    let by_region = regions.as_array().is_some_and(|r| !r.is_empty());
+    if adaptive || by_region {
         let mut csv = crate::io::output::Csv::create(
             &out.join("micro.csv"),
-            &["id", "accumulated_strain", "switched_at", "particle_steps"],
+            &[
+                "id",
+                "accumulated_strain",
+                "switched_at",
+                "particle_steps",
+                "region",
+                "model",
+            ],
         )?;
-        for r in &rows {
-            csv.row(&[r[0], r[2], r[3], r[4]])?;
+        for (r, name) in &rows {
+            let region = assignment.region(r[0] as u64).map_or(-1.0, |k| k as f64);
+            let strain = if r[2].is_finite() { r[2] } else { -1.0 };
+            csv.row_labelled(&[r[0], strain, r[3], r[4], region], name)?;
         }
         csv.flush()?;
     }
-    Ok(Some(serde_json::json!({
+    let mut v = serde_json::json!({
         "adaptive": adaptive,
         "micro_simulations": rows.len(),
-        "micro_simulations_created": rows.iter().filter(|r| r[1] > 0.0).count(),
-    })))
+        "micro_simulations_created": rows.iter().filter(|r| r.0[1] > 0.0).count(),
+    });
+    if by_region {
+        v["regions"] = regions;
+        v["outside_regions"] = assignment.outside(rows.len() as u64).into();
+    }
+    Ok(Some(v))
 }
 
 /// The coupled polymer source's progress in a checkpoint.
@@ -589,14 +683,11 @@ fn adaptive_models<const D: usize>(
     let Some(c) = restart else {
         return mine.iter().map(|&id| Ok((id, make(id)?))).collect();
     };
-    let restored = restored_models::<D>(c, mine, |id, state| {
+    restored_models::<D>(world, c, mine, |id, state| {
         let mut m = make(id)?;
         m.restore(state)?;
         Ok(m)
-    });
-    let status = restored.as_ref().map(|_| ()).map_err(|e| e.clone());
-    crate::io::checkpoint::agree(&world.comm(), status)?;
-    restored
+    })
 }
 
 /// What the macro ranks of a coupled run see.

@@ -8,6 +8,7 @@ pub mod coupled;
 pub mod form;
 pub mod model_shear;
 pub mod periodic;
+pub mod regions;
 pub mod saos;
 pub mod setup;
 pub mod tensile;

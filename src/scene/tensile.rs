@@ -15,6 +15,7 @@
 use super::checkpoints::{self, Checkpointer};
 use super::coupled;
 use super::coupled::CoupledState;
+use super::regions::Assignment;
 use super::RunOptions;
 use crate::continuum::comm::Comm;
 use crate::continuum::decomp::Record;
@@ -78,6 +79,20 @@ pub fn params(case: &Case) -> Result<TensileParams> {
     })
 }
 
+/// The micro model of each fluid particle from `micro.regions` and its initial position
+/// (warnings for empty regions logged when `log`).
+fn assignment(case: &Case, p: &TensileParams, log: bool) -> Result<Assignment> {
+    let regions = case.micro.as_ref().map_or(&[][..], |m| &m.regions[..]);
+    if regions.is_empty() {
+        return Ok(Assignment::uniform());
+    }
+    let positions: Vec<[f64; 2]> = crate::continuum::tensile::fluid_positions::<2>(p)?
+        .iter()
+        .map(|x| [x[0], x[1]])
+        .collect();
+    Ok(Assignment::new(regions, &positions, log))
+}
+
 /// Derived quantities for `--check` and the start-up log.
 pub fn plan_lines(case: &Case) -> Result<Vec<(String, String)>> {
     let p = params(case)?;
@@ -134,6 +149,7 @@ pub fn plan_lines(case: &Case) -> Result<Vec<(String, String)>> {
             p.rho0,
             rate,
             film.n_fluid,
+            &assignment(case, &p, true)?,
         )?);
     }
     Ok(lines)
@@ -200,7 +216,9 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
         _ => None,
     };
     let tau_m = case.coupling_scaling()?.tau_m;
-    let mut coupler = coupled::coupler::<2>(case, world, roles.transport, n_polymer, out, from)?;
+    let regions = assignment(case, &p, writes)?;
+    let mut coupler =
+        coupled::coupler::<2>(case, world, roles.transport, n_polymer, out, from, &regions)?;
     coupler.stop_flag = Some(checkpoints::stop_flag());
     let Some(comm) = roles.macro_comm else {
         coupler.serve_until_stop(&mut |step, c| {
@@ -211,7 +229,7 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
             let header = ck.header(0.0, step, String::new());
             ck.write(&header, &part).map(|_| ())
         })?;
-        coupled::micro_report(world, &coupler, tau_m, out)?;
+        coupled::micro_report(world, &coupler, tau_m, out, &regions)?;
         return Ok(None);
     };
     let mut source = coupled::CoupledPolymer::new(&mut coupler);
@@ -231,7 +249,7 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
     coupler.finish(clean);
     // The workers report after a clean end only.
     let report = match clean {
-        true => coupled::micro_report(world, &coupler, tau_m, out)?,
+        true => coupled::micro_report(world, &coupler, tau_m, out, &regions)?,
         false => None,
     };
     let mut v = r?;

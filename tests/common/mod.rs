@@ -8,6 +8,11 @@ use std::process::{Command, Output};
 /// (`scripts/setup` installs it), from the crate root, allowing root as CI runs it.
 pub fn mpirun(ranks: usize, case: &Path, out: &Path, extra: &[&str]) -> Output {
     let _ = std::fs::remove_dir_all(out);
+    mpirun_in(ranks, case, out, extra)
+}
+
+/// Like [`mpirun`], but into `out` as it is (a restart continues there).
+pub fn mpirun_in(ranks: usize, case: &Path, out: &Path, extra: &[&str]) -> Output {
     Command::new("mpirun")
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .args(["-n", &ranks.to_string(), "--oversubscribe"])
@@ -48,7 +53,13 @@ pub fn run_single_ok(case: &Path, out: &Path, sets: &[&str]) {
 
 /// Like [`mpirun`], but panic with the log unless the run succeeds; returns the log.
 pub fn mpirun_ok(ranks: usize, case: &Path, out: &Path, extra: &[&str]) -> String {
-    let o = mpirun(ranks, case, out, extra);
+    let _ = std::fs::remove_dir_all(out);
+    mpirun_ok_in(ranks, case, out, extra)
+}
+
+/// Like [`mpirun_ok`], but into `out` as it is (a restart continues there).
+pub fn mpirun_ok_in(ranks: usize, case: &Path, out: &Path, extra: &[&str]) -> String {
+    let o = mpirun_in(ranks, case, out, extra);
     let log = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(o.status.success(), "mpirun -n {ranks} failed\n{log}");
     log
@@ -98,3 +109,16 @@ realizations = 2
 micro_boxes = [0]
 micro_box_every = 0.1
 "#;
+
+/// The rows of `micro.csv` in `out` (its header checked), each as its fields.
+pub fn micro_csv(out: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(out.join("micro.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("id,accumulated_strain,switched_at,particle_steps,region,model")
+    );
+    lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect()
+}
