@@ -137,7 +137,11 @@ fn tensile_signatures_of_ad1_to_ad4() {
             small(other)
         );
     }
-    // AD3 fails, with the broken-bond fraction at failure over 3x that at the peak.
+    // AD3 fails, with the broken-bond fraction at failure over 3x that at the peak. At
+    // nx = 6 this is the pinch-off of an under-resolved neck weakened by the broken bonds:
+    // at nx = 12 the same film thins without failing to strain 1.5 (README, "The PSA
+    // study"), so this checks the detection on the quick case, not the paper's brittle
+    // failure.
     let f3 = ad3.1.failure_strain.expect("AD3 fails within the run");
     assert!(
         ad3.1.broken_at_failure > 3.0 * ad3.1.broken_at_peak && ad3.1.broken_at_failure > 0.1,
