@@ -251,3 +251,33 @@ fn mixed_gradients_run_in_2d_and_3d() {
     assert!((r.mean_kinetic_temperature - 1.0).abs() < 0.05);
     assert!(r.hencky_strain > 0.0);
 }
+
+/// The 2D friction is the a-term alone (b = 0 at zeta = 0, `sdpd::viscous`), a force along
+/// the relative velocity: its Irving–Kirkwood virial is eta L, not 2 eta sym(L). The dynamics
+/// is Newtonian (the difference, eta L^T, is divergence-free in incompressible flow) and
+/// shear measures eta, but planar extension measures dev(sigma):L / (2 S:S) = eta/2 (N1 =
+/// 2 eta rate, half a Newtonian fluid's). This pins the stress the micro medium passes up.
+#[test]
+fn planar_extension_of_the_2d_medium_measures_half_its_viscosity() {
+    let eta = 5.0;
+    let text = shear(
+        2,
+        "[30, 30]",
+        4.0,
+        eta,
+        "gradient = [[-0.2, 0.0], [0.0, 0.2]]",
+        "t_end = 5.0\nt_average_from = 1.0",
+    );
+    let (m, err) = viscosity(&text, 12);
+    eprintln!(
+        "planar extension: {m:.4} +- {err:.4} against eta/2 = {}",
+        eta / 2.0
+    );
+    assert!(err < 0.01 * eta, "too noisy to judge: stderr {err}");
+    // Measured 2.61 +- 0.03 (+4.5%: the kinetic and structural parts, 1-3% in shear); a
+    // Newtonian virial would give eta = 5.
+    assert!(
+        (m / (eta / 2.0) - 1.0).abs() < 0.08,
+        "extension viscosity {m}"
+    );
+}
