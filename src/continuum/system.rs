@@ -617,14 +617,9 @@ impl<const D: usize> ContinuumSystem<D> {
         Ok(steps)
     }
 
-    /// Set the polymer stress of owned particles by global id (ids not owned here are
-    /// ignored).
-    pub fn set_polymer_stress(&mut self, stresses: impl IntoIterator<Item = (u64, Matrix<D>)>) {
-        self.filter_polymer_stress(stresses, 1.0);
-    }
-
     /// Move the polymer stress of owned particles by global id a fraction `w` in (0, 1]
     /// towards the given stresses (an exponential time filter; `w` = 1 sets them exactly).
+    /// Ids not owned here are ignored.
     pub fn filter_polymer_stress(
         &mut self,
         stresses: impl IntoIterator<Item = (u64, Matrix<D>)>,

@@ -191,8 +191,9 @@ pub struct Sample {
     /// (0: no micro model) [pressure].
     #[serde(default)]
     pub polymer_stress_rms: f64,
-    /// RMS over the film of its standard error |e| over that interval, the micro noise
-    /// before any time filter (0: deterministic or no micro model) [pressure].
+    /// RMS over the film of its noise e, from that interval's micro average to the one
+    /// before (see `scene::coupled::NoiseTally`), before any time filter (0: deterministic
+    /// or no micro model) [pressure].
     #[serde(default)]
     pub polymer_noise_rms: f64,
     /// Planar-extension estimate 4 (eta + eta_p) (V/L) (d/d0) [pressure].
@@ -633,8 +634,8 @@ pub trait PolymerSource<const D: usize> {
     fn broken_fraction(&self) -> f64 {
         0.0
     }
-    /// RMS over the film of the polymer stress and of its standard error at the last
-    /// update (zeros without micro simulations).
+    /// RMS over the film of the polymer stress and of its interval-to-interval noise at the
+    /// last update (zeros without micro simulations).
     fn noise(&self) -> [f64; 2] {
         [0.0; 2]
     }

@@ -32,10 +32,8 @@ pub struct Coupler<const D: usize> {
     pub stop_flag: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Whether a worker reported [`SIGNALLED`] (macro ranks).
     signalled: bool,
-    /// Weight w of the exponential filter on the coupled stress (1: off), see
-    /// [`Self::set_filter_time`].
-    filter_weight: f64,
-    /// The filter's time constant tau_f (0: off) [time].
+    /// Time constant tau_f of the exponential filter on the coupled stress (0: off), see
+    /// [`Self::set_filter_time`] [time].
     filter_time: f64,
 }
 
@@ -69,7 +67,6 @@ impl<const D: usize> Coupler<D> {
             worker_costs: Vec::new(),
             stop_flag: None,
             signalled: false,
-            filter_weight: 1.0,
             filter_time: 0.0,
         }
     }
@@ -79,7 +76,6 @@ impl<const D: usize> Coupler<D> {
     /// average (`coupling.filter_time`).
     pub fn set_filter_time(&mut self, tau_f: f64) {
         self.filter_time = tau_f;
-        self.filter_weight = super::filter_weight(self.span, tau_f);
     }
 
     /// The filter weight of the interval just exchanged: 1 for the first (the filter starts
@@ -88,7 +84,7 @@ impl<const D: usize> Coupler<D> {
         if self.intervals <= 1 {
             1.0
         } else {
-            self.filter_weight
+            super::filter_weight(self.span, self.filter_time)
         }
     }
 
@@ -100,7 +96,7 @@ impl<const D: usize> Coupler<D> {
     /// Factor w/(2 - w) by which the filter reduces the variance of noise that is
     /// independent from interval to interval (1: off).
     pub fn filter_variance_factor(&self) -> f64 {
-        super::filter_variance_factor(self.filter_weight)
+        super::filter_variance_factor(super::filter_weight(self.span, self.filter_time))
     }
 
     /// The progress to save.

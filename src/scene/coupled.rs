@@ -495,21 +495,22 @@ pub struct NoiseTally {
 }
 
 impl NoiseTally {
-    /// Add one interval from the rows (id, pi column-major) of every micro simulation, in
-    /// id order.
-    fn add(&mut self, rows: &[&[f64]]) {
-        let n = rows.len().max(1) as f64;
-        let s2 = rows.iter().map(|r| sq(&r[1..])).sum::<f64>() / n;
-        let width = rows.first().map_or(1, |r| r.len());
+    /// Add one interval from the (id, pi column-major) of every micro simulation, in id
+    /// order.
+    fn add<'a>(&mut self, sims: impl Iterator<Item = (f64, &'a [f64])>) {
+        let sims: Vec<(f64, &[f64])> = sims.collect();
+        let n = sims.len().max(1) as f64;
+        let s2 = sims.iter().map(|(_, pi)| sq(pi)).sum::<f64>() / n;
+        let width = 1 + sims.first().map_or(0, |s| s.1.len());
         let prev: Vec<&[f64]> = self.previous.chunks_exact(width).collect();
-        let same = prev.len() == rows.len() && prev.iter().zip(rows).all(|(p, r)| p[0] == r[0]);
+        let same = prev.len() == sims.len() && prev.iter().zip(&sims).all(|(p, s)| p[0] == s.0);
         self.last = [s2.sqrt(), 0.0];
-        if same && !rows.is_empty() {
+        if same && !sims.is_empty() {
             let e2 = prev
                 .iter()
-                .zip(rows)
-                .map(|(p, r)| {
-                    let d: Vec<f64> = p[1..].iter().zip(&r[1..]).map(|(a, b)| b - a).collect();
+                .zip(&sims)
+                .map(|(p, (_, pi))| {
+                    let d: Vec<f64> = p[1..].iter().zip(*pi).map(|(a, b)| b - a).collect();
                     sq(&d) / 2.0
                 })
                 .sum::<f64>()
@@ -519,7 +520,10 @@ impl NoiseTally {
             self.sums[1] += e2;
             self.intervals += 1;
         }
-        self.previous = rows.concat();
+        self.previous = sims
+            .iter()
+            .flat_map(|&(id, pi)| std::iter::once(id).chain(pi.iter().copied()))
+            .collect();
     }
 
     /// The run's figures: RMS signal and noise over the intervals, their ratio (the
@@ -853,8 +857,8 @@ impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
     fn update(&mut self, film: &mut Film<D>) -> Result<()> {
         let sys = &mut film.system;
         let answers = exchange_interval(sys, self.coupler)?;
-        // Mean broken fraction over all micro simulations, summed in id order.
-        // and the noise of the coupled stress (from the raw micro averages).
+        // Mean broken fraction over all micro simulations, summed in id order, and the noise
+        // of the coupled stress (from the raw micro averages).
         let local: Vec<f64> = answers
             .iter()
             .flat_map(|a| {
@@ -868,16 +872,7 @@ impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
         rows.sort_by(|a, b| a[0].total_cmp(&b[0]));
         let n = rows.len().max(1) as f64;
         self.broken = rows.iter().map(|r| r[1]).sum::<f64>() / n;
-        let stresses: Vec<Vec<f64>> = rows
-            .iter()
-            .map(|r| {
-                std::iter::once(r[0])
-                    .chain(r[2..].iter().copied())
-                    .collect()
-            })
-            .collect();
-        self.noise
-            .add(&stresses.iter().map(|r| &r[..]).collect::<Vec<_>>());
+        self.noise.add(rows.iter().map(|r| (r[0], &r[2..])));
         Ok(())
     }
 
@@ -945,7 +940,7 @@ mod tests {
                         .collect()
                 })
                 .collect();
-            tally.add(&rows.iter().map(|r| &r[..]).collect::<Vec<_>>());
+            tally.add(rows.iter().map(|r| (r[0], &r[1..])));
         }
         let s = tally.summary(0.0, 1.0);
         assert_eq!(s["intervals"], 399, "the first interval has no predecessor");
@@ -960,7 +955,7 @@ mod tests {
         // A noise-free model has no signal-to-noise ratio, not an infinite one.
         let mut quiet = NoiseTally::default();
         for _ in 0..3 {
-            quiet.add(&[&[0.0, 1.0, 0.0, 0.0, 1.0]]);
+            quiet.add(std::iter::once((0.0, &[1.0, 0.0, 0.0, 1.0][..])));
         }
         assert!(quiet.summary(0.0, 1.0)["snr"].is_null());
     }
