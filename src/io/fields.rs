@@ -198,6 +198,7 @@ impl H5 {
         let tmp = tmp_name(path);
         let file = hdf5::File::with_options()
             .with_fcpl(|p| p.obj_track_times(false))
+            .with_fapl(super::h5::unlocked)
             .create(&tmp)
             .map_err(|e| Error::Io(format!("cannot create `{}`: {e}", tmp.display())))?;
         Ok(H5 {
@@ -534,7 +535,10 @@ impl BoxSeries {
 
 /// The index entry of an existing box snapshot file (`None` if absent or unreadable).
 fn read_box_step(path: &Path, file: &str) -> Option<Step> {
-    let f = hdf5::File::open(path).ok()?;
+    let f = hdf5::File::with_options()
+        .with_fapl(super::h5::unlocked)
+        .open(path)
+        .ok()?;
     let time = f.attr("time").ok()?.read_scalar::<f64>().ok()?;
     let n = f.dataset("positions").ok()?.shape().first().copied()?;
     let m = f.dataset("bonds").ok()?.shape().first().copied()?;
@@ -608,6 +612,30 @@ impl MicroBoxes {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The CI failure of stop 13: a test spawned a process while another test's snapshot
+    /// was open, the child inherited the descriptor with its lock, and reopening the
+    /// finished file failed with EAGAIN. Our files carry no lock, so the open succeeds
+    /// while the child lives.
+    #[test]
+    fn a_process_spawned_while_a_file_is_written_does_not_lock_it() {
+        let dir = std::env::temp_dir().join(format!("lhmm-lock-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("f.h5");
+        let h5 = H5::create(&path).unwrap();
+        h5.attr("time", 1.0).unwrap();
+        let mut child = std::process::Command::new("sleep")
+            .arg("30")
+            .spawn()
+            .unwrap();
+        h5.finish().unwrap();
+        // A default (locking) open, as ParaView or h5py would do it.
+        let opened = hdf5::File::open(&path).map(|f| f.attr("time").is_ok());
+        child.kill().unwrap();
+        child.wait().unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(matches!(opened, Ok(true)), "{opened:?}");
+    }
 
     #[test]
     fn xdmf_of_two_grids_is_a_spatial_collection() {

@@ -33,6 +33,19 @@ fn bytes_of<T: H5Type + Copy>(v: &[T]) -> &[u8] {
     unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u8, std::mem::size_of_val(v)) }
 }
 
+/// File access without HDF5 file locks, for every file this code writes or reads. Each is
+/// written under a temporary name and renamed into place (snapshots, indexes, checkpoints),
+/// so no reader ever meets a file being written and a lock protects nothing. A lock does
+/// harm: HDF5 opens files without close-on-exec, so a process spawned while a file is open
+/// inherits the descriptor and holds its lock for its whole life, and the next open of that
+/// file fails with EAGAIN ("unable to lock file"); parallel file systems (GPFS, Lustre)
+/// often lack the locks altogether.
+pub fn unlocked(
+    fapl: &mut hdf5::plist::file_access::FileAccessBuilder,
+) -> &mut hdf5::plist::file_access::FileAccessBuilder {
+    fapl.file_locking(false)
+}
+
 fn h5err(path: &Path, what: &str, e: impl std::fmt::Display) -> Error {
     Error::Io(format!("checkpoint `{}`: {what}: {e}", path.display()))
 }
@@ -48,7 +61,7 @@ impl<'c> ParallelFile<'c> {
     /// Create (truncate) `path` with the MPI-IO driver over `comm`. Collective.
     pub fn create(path: &Path, comm: &'c SimpleCommunicator) -> Result<Self> {
         let file = hdf5::File::with_options()
-            .with_fapl(|p| p.mpio(comm.as_raw(), None))
+            .with_fapl(|p| unlocked(p).mpio(comm.as_raw(), None))
             .create(path)
             .map_err(|e| h5err(path, "cannot create", e))?;
         Ok(ParallelFile {
@@ -193,12 +206,15 @@ pub struct Reader {
 impl Reader {
     /// Open `path` read-only (independently of other ranks).
     pub fn open(path: &Path) -> Result<Self> {
-        let file = hdf5::File::open(path).map_err(|e| {
-            Error::Io(format!(
-                "checkpoint `{}` cannot be opened as HDF5 (truncated or not a checkpoint): {e}",
-                path.display()
-            ))
-        })?;
+        let file = hdf5::File::with_options()
+            .with_fapl(unlocked)
+            .open(path)
+            .map_err(|e| {
+                Error::Io(format!(
+                    "checkpoint `{}` cannot be opened as HDF5 (truncated or not a checkpoint): {e}",
+                    path.display()
+                ))
+            })?;
         Ok(Reader {
             file,
             path: path.to_path_buf(),
