@@ -253,12 +253,11 @@ fn mixed_gradients_run_in_2d_and_3d() {
 }
 
 /// The 2D friction is the a-term alone (b = 0 at zeta = 0, `sdpd::viscous`), a force along
-/// the relative velocity: its Irving–Kirkwood virial is eta L, not 2 eta sym(L). The dynamics
-/// is Newtonian (the difference, eta L^T, is divergence-free in incompressible flow) and
-/// shear measures eta, but planar extension measures dev(sigma):L / (2 S:S) = eta/2 (N1 =
-/// 2 eta rate, half a Newtonian fluid's). This pins the stress the micro medium passes up.
+/// the relative velocity whose raw virial is eta L, half a Newtonian fluid's N1 in extension.
+/// The box reports the a-term's virial plus its transpose, so planar extension measures
+/// dev(sigma):L / (2 S:S) = eta, as shear does (the raw virial gave 2.61 +- 0.03 here).
 #[test]
-fn planar_extension_of_the_2d_medium_measures_half_its_viscosity() {
+fn planar_extension_of_the_2d_medium_measures_its_viscosity() {
     let eta = 5.0;
     let text = shear(
         2,
@@ -269,15 +268,8 @@ fn planar_extension_of_the_2d_medium_measures_half_its_viscosity() {
         "t_end = 5.0\nt_average_from = 1.0",
     );
     let (m, err) = viscosity(&text, 12);
-    eprintln!(
-        "planar extension: {m:.4} +- {err:.4} against eta/2 = {}",
-        eta / 2.0
-    );
+    eprintln!("planar extension: {m:.4} +- {err:.4} against eta = {eta}");
     assert!(err < 0.01 * eta, "too noisy to judge: stderr {err}");
-    // Measured 2.61 +- 0.03 (+4.5%: the kinetic and structural parts, 1-3% in shear); a
-    // Newtonian virial would give eta = 5.
-    assert!(
-        (m / (eta / 2.0) - 1.0).abs() < 0.08,
-        "extension viscosity {m}"
-    );
+    // The kinetic and structural parts add 1-3% in shear.
+    assert!((m / eta - 1.0).abs() < 0.05, "extension viscosity {m}");
 }

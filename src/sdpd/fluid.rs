@@ -33,7 +33,7 @@ impl Fluid {
             kernel,
             eos,
             friction,
-            noise: ThermalNoise::new(dim, kbt, &friction),
+            noise: ThermalNoise::new(kbt, &friction),
             eta,
             zeta,
             kbt,

@@ -7,12 +7,15 @@ use super::gauss::Ziggurat;
 use super::neighbor::PairList;
 use super::noise::Stream;
 use super::particles::Particles;
+use super::viscous::{newtonian_virial, pair_friction};
 use crate::micro::cell::{Matrix, Vector};
 
 /// Pair virial sum_{i<j} f_ij (x) r_ij by force family [energy]: element (a, b) is
 /// f_a r_b, so the stress -(1/V) W has the force component first and the plane normal
 /// second (traction t = sigma . n), the convention of the macro momentum equation
-/// (pi . r_ij). The Español–Revenga friction is not central, so W is not symmetric.
+/// (pi . r_ij). The Español–Revenga friction is not central; its a-part enters as the
+/// Newtonian-equivalent X + X^T (`super::viscous`), so the friction and noise parts are
+/// symmetric in the isotropic average.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairVirial<const D: usize> {
     /// Pressure (conservative) part.
@@ -70,7 +73,6 @@ pub fn pair_forces<const D: usize>(
     if fluid.noise.is_off() {
         rng = None;
     }
-    let (a, b) = (fluid.friction.a, fluid.friction.b);
     let inv_sqrt_dt = 1.0 / dt.sqrt();
     let shear_free = grad.iter().all(|&x| x == 0.0);
     // Per-particle p/d^2 and 1/d, so the pair loop multiplies instead of dividing.
@@ -100,22 +102,22 @@ pub fn pair_forces<const D: usize>(
             vij += grad * rij;
         }
         let w = f * inv_d[i] * inv_d[j];
-        let fv = (vij * a + e * (b * e.dot(&vij))) * (-w);
+        let (fa, fb) = pair_friction(&fluid.friction, w, &vij, &e);
 
-        let mut total = fp + fv;
+        let mut total = fp + fa + fb;
         let fr = rng
             .as_deref_mut()
             .map(|g| fluid.noise.pair_force(w, inv_sqrt_dt, &e, gauss, g));
-        if let Some(fr) = fr {
-            total += fr;
+        if let Some(fr) = &fr {
+            total += fr.total();
         }
         p.force[i] += total;
         p.force[j] -= total;
         if let Some(v) = virial.as_deref_mut() {
             v.pressure += fp * rij.transpose();
-            v.viscous += fv * rij.transpose();
-            if let Some(fr) = fr {
-                v.noise += fr * rij.transpose();
+            v.viscous += newtonian_virial(&fa, &fb, &rij);
+            if let Some(fr) = &fr {
+                v.noise += fr.virial(&rij);
             }
         }
     }

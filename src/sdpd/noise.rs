@@ -1,14 +1,16 @@
-//! Thermal noise of SDPD: per pair, a symmetric Wiener matrix dW_ij = dW_ji, so the force on
-//! j is minus the force on i and momentum is conserved exactly.
+//! Thermal noise of SDPD: per pair one random force, applied as +f on i and -f on j, so
+//! momentum is conserved exactly.
 //!
-//! The random force on i from j is (A dW̄ + B tr(dW)/D I) . e / dt with dW̄ the traceless
-//! symmetric part. With independent entries of variance dt, E[(dW̄ e)(dW̄ e)^T] =
-//! dt [I/2 + (1/2 - 1/D) e e^T] and E[(tr dW/D)^2] = dt/D. Matching 2 kBT times the friction
-//! matrix (a I + b e e^T) F/(d_i d_j) gives A^2 = 4 kBT a F/(d_i d_j) and
-//! B^2 = 2 D kBT (b - a (D-2)/D) F/(d_i d_j). In 2D this is the paper's B; in 3D the factor
-//! is 6, not 4 (the equipartition test tells them apart).
+//! The paper's random force is (A dW̄ + B tr(dW)/D I) . e / dt with dW̄ the traceless
+//! symmetric part of a Wiener matrix; with A^2 = 4 kBT a F/(d_i d_j) and
+//! B^2 = 2 D kBT (b - a (D-2)/D) F/(d_i d_j) its covariance is 2 kBT (a I + b e e^T)
+//! F/(d_i d_j) / dt, 2 kBT times the friction matrix. (In 2D that is the paper's B; in 3D
+//! the factor is 6, not 4: the equipartition test tells them apart.) Only this covariance
+//! matters, so the force is drawn as the sum of an isotropic Gaussian vector matching a I
+//! and a central one matching b e e^T: the same law, fewer normals, and each friction part
+//! has its own noise, which the reported stress needs ([`PairNoise::virial`]).
 
-use crate::micro::cell::Vector;
+use crate::micro::cell::{Matrix, Vector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -49,46 +51,64 @@ pub fn stream_from_state(words: [u64; 4]) -> Stream {
     Xoshiro256PlusPlus::from_seed(seed)
 }
 
-/// Squared noise amplitudes per unit F_ij/(d_i d_j): A^2 and B^2 coefficients.
+/// Noise amplitudes per unit sqrt(F_ij/(d_i d_j)), one per friction part.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThermalNoise {
-    /// 4 kBT a.
-    pub a2: f64,
-    /// 2 D kBT (b - a (D-2)/D).
-    pub b2: f64,
-    /// sqrt(A^2/2) per unit F/(d_i d_j): the transverse amplitude.
-    pub transverse_amp: f64,
-    /// sqrt(A^2 (1 - 1/D) + B^2 / D) per unit F/(d_i d_j): the longitudinal amplitude.
-    pub longitudinal_amp: f64,
+    /// sqrt(2 kBT a): of the isotropic part, matching the friction's a I.
+    a_amp: f64,
+    /// sqrt(2 kBT b): of the central part, matching the friction's b e e^T.
+    b_amp: f64,
+}
+
+/// One pair's random force on i, split as the friction is: an isotropic Gaussian part of
+/// covariance 2 kBT w a I / dt and a central part of covariance 2 kBT w b e e^T / dt. Their
+/// sum has the law of (A dW̄ + B tr(dW)/D I) . e / dt.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairNoise<const D: usize> {
+    /// The isotropic part (the a-term's noise).
+    pub a: Vector<D>,
+    /// The central part along e (the b-term's noise).
+    pub b: Vector<D>,
+}
+
+impl<const D: usize> PairNoise<D> {
+    /// The random force.
+    #[inline(always)]
+    pub fn total(&self) -> Vector<D> {
+        self.a + self.b
+    }
+
+    /// The virial this pair's noise contributes to the reported stress: (fa (x) r +
+    /// r (x) fa)/sqrt 2 + fb (x) r. The friction's a-part is reported as X + X^T
+    /// ([`super::viscous::newtonian_virial`]); with the a-part noise virial's isotropic
+    /// covariance, the map X -> (X + X^T)/sqrt 2 keeps the covariance 2 kBT/dt times the
+    /// reported response (T = X + X^T has T^2 = 2 T), so the box's fluctuations stay
+    /// consistent with its reported viscosity.
+    #[inline(always)]
+    pub fn virial(&self, rij: &Vector<D>) -> Matrix<D> {
+        let w = self.a * rij.transpose();
+        (w + w.transpose()) * std::f64::consts::FRAC_1_SQRT_2 + self.b * rij.transpose()
+    }
 }
 
 impl ThermalNoise {
-    /// Amplitudes for thermal energy `kbt` and the friction `fr` in `dim` dimensions.
-    pub fn new(dim: usize, kbt: f64, fr: &Friction) -> Self {
-        let d = dim as f64;
-        let a2 = 4.0 * kbt * fr.a;
-        let b2 = 2.0 * d * kbt * (fr.b - fr.a * (d - 2.0) / d);
+    /// Amplitudes for thermal energy `kbt` and the friction `fr`.
+    pub fn new(kbt: f64, fr: &Friction) -> Self {
         ThermalNoise {
-            a2,
-            b2,
-            transverse_amp: (0.5 * a2).sqrt(),
-            longitudinal_amp: (a2 * (1.0 - 1.0 / d) + b2 / d).sqrt(),
+            a_amp: (2.0 * kbt * fr.a).sqrt(),
+            b_amp: (2.0 * kbt * fr.b).sqrt(),
         }
     }
 
     /// Whether the noise is switched off (kBT = 0).
     pub fn is_off(&self) -> bool {
-        self.a2 == 0.0 && self.b2 == 0.0
+        self.a_amp == 0.0 && self.b_amp == 0.0
     }
 
     /// The random force on i from j for one pair and one step: `w` = F_ij/(d_i d_j),
-    /// `inv_sqrt_dt` = 1/sqrt(dt), `e` the unit pair vector.
-    ///
-    /// (A dW̄ + B tr(dW)/D I) . e is a Gaussian vector with transverse variance A^2 dt/2 per
-    /// component and longitudinal variance (A^2 (1 - 1/D) + B^2/D) dt, so it is drawn exactly
-    /// in law from D standard normals g: the projection g.e and the transverse part
-    /// g - (g.e) e of an isotropic Gaussian are independent. D normals per pair instead of
-    /// D(D+1)/2.
+    /// `inv_sqrt_dt` = 1/sqrt(dt), `e` the unit pair vector. D standard normals for the
+    /// isotropic part and one more for the central part, none when b = 0 (2D at zeta = 0),
+    /// instead of the D(D+1)/2 + 1 of a Wiener matrix.
     #[inline(always)]
     pub fn pair_force<const D: usize, R: Rng>(
         &self,
@@ -97,13 +117,15 @@ impl ThermalNoise {
         e: &Vector<D>,
         gauss: &Ziggurat,
         rng: &mut R,
-    ) -> Vector<D> {
-        let g = Vector::<D>::from_fn(|_, _| gauss.sample(rng));
-        let gl = g.dot(e);
+    ) -> PairNoise<D> {
         let s = w.sqrt() * inv_sqrt_dt;
-        let transverse = self.transverse_amp * s;
-        let longitudinal = self.longitudinal_amp * s;
-        g * transverse + e * ((longitudinal - transverse) * gl)
+        let a = Vector::<D>::from_fn(|_, _| gauss.sample(rng)) * (self.a_amp * s);
+        let b = if self.b_amp == 0.0 {
+            Vector::<D>::zeros()
+        } else {
+            e * (self.b_amp * s * gauss.sample(rng))
+        };
+        PairNoise { a, b }
     }
 }
 
@@ -115,14 +137,17 @@ mod tests {
     fn check<const D: usize>() {
         let fr = Friction::new(D, 1.3, 0.4);
         let kbt = 0.7;
-        let noise = ThermalNoise::new(D, kbt, &fr);
+        let noise = ThermalNoise::new(kbt, &fr);
         let e = Vector::<D>::from_fn(|k, _| (k + 1) as f64).normalize();
         let (w, dt) = (0.8, 0.01f64);
         let mut rng = stream(3, 9);
         let n = 400_000;
         let mut cov = crate::micro::cell::Matrix::<D>::zeros();
         for _ in 0..n {
-            let f = noise.pair_force(w, 1.0 / dt.sqrt(), &e, Ziggurat::get(), &mut rng) * dt;
+            let f = noise
+                .pair_force(w, 1.0 / dt.sqrt(), &e, Ziggurat::get(), &mut rng)
+                .total()
+                * dt;
             cov += f * f.transpose();
         }
         cov /= n as f64;
@@ -140,6 +165,62 @@ mod tests {
     fn pair_noise_satisfies_fluctuation_dissipation() {
         check::<2>();
         check::<3>();
+    }
+
+    /// The reported stress keeps fluctuation–dissipation over isotropic pair directions:
+    /// Cov(noise virial) dt = 2 kBT x the symmetrised response -d(friction virial)/dL, both
+    /// as reported (a-parts through X + X^T and (X + X^T)/sqrt 2).
+    fn check_reported<const D: usize>(zeta: f64) {
+        use crate::sdpd::viscous::{newtonian_virial, pair_friction};
+        let fr = Friction::new(D, 1.3, zeta);
+        let kbt = 0.7;
+        let noise = ThermalNoise::new(kbt, &fr);
+        let (w, dt) = (0.8, 0.01f64);
+        let mut rng = stream(4, 2);
+        let n = 400_000;
+        let m = D * D;
+        let (mut cov, mut resp) = (vec![0.0; m * m], vec![0.0; m * m]);
+        for _ in 0..n {
+            let e = loop {
+                let g = Vector::<D>::from_fn(|_, _| Ziggurat::get().sample(&mut rng));
+                if g.norm() > 1e-9 {
+                    break g.normalize();
+                }
+            };
+            let s = noise
+                .pair_force(w, 1.0 / dt.sqrt(), &e, Ziggurat::get(), &mut rng)
+                .virial(&e)
+                * dt;
+            for (p, q) in (0..m).flat_map(|p| (0..m).map(move |q| (p, q))) {
+                cov[p * m + q] += s[p] * s[q] / dt;
+            }
+            // Response to each unit gradient L = E_q: v_ij = L e.
+            for q in 0..m {
+                let mut l = Matrix::<D>::zeros();
+                l[q] = 1.0;
+                let (fa, fb) = pair_friction(&fr, w, &(l * e), &e);
+                let v = -newtonian_virial(&fa, &fb, &e);
+                for p in 0..m {
+                    resp[p * m + q] += v[p];
+                }
+            }
+        }
+        let scale = resp.iter().fold(0.0f64, |x, y| x.max(y.abs())) / n as f64;
+        for (p, q) in (0..m).flat_map(|p| (0..m).map(move |q| (p, q))) {
+            let want = kbt * (resp[p * m + q] + resp[q * m + p]) / n as f64;
+            let got = cov[p * m + q] / n as f64;
+            assert!(
+                (got - want).abs() < 0.02 * 2.0 * kbt * scale,
+                "D={D}, zeta={zeta}: component ({p},{q}): {got} vs {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn reported_noise_stress_satisfies_fluctuation_dissipation() {
+        check_reported::<2>(0.0);
+        check_reported::<2>(0.5);
+        check_reported::<3>(0.0);
     }
 
     #[test]
