@@ -216,3 +216,35 @@ fn the_stress_gradient_and_viscous_limits_include_the_polymer_stress() {
         "{after:?}"
     );
 }
+
+/// The film with all its viscosity in the pair friction (eta = 1, no polymer stress), as the
+/// PSA films' solvent (macro.eta = 100) is. The a-term friction's stress is (a/2) L, not
+/// 2 eta D: inside the film the two have the same divergence, but the free surfaces see
+/// less traction, and the film carries about two thirds of the Newtonian planar-extension
+/// stress while necking as incompressibly as the stress-form film (README, "Physics notes").
+/// Characterised here so that a change of the macro viscous form shows: the ratio to the
+/// estimate stays in [0.55, 0.8] from strain 0.1 to 1 (measured 0.62-0.72).
+#[test]
+fn a_film_whose_viscosity_is_all_pair_friction_carries_two_thirds_of_the_newtonian_stress() {
+    let p = TensileParams {
+        eta: 1.0,
+        eta_p: 0.0,
+        sample_strain: 0.05,
+        ..params(RemedyChoice::Shifting, 1.0)
+    };
+    let r = run::<2>(&p, Comm::single(), &mut ()).expect("run to strain 1");
+    let window = |s: &Sample| s.strain >= 0.1 - 1e-9;
+    let ratios: Vec<f64> = r
+        .samples
+        .iter()
+        .filter(|s| window(s))
+        .map(|s| s.stress / s.stress_estimate)
+        .collect();
+    let (lo, hi) = ratios
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    eprintln!("stress / estimate from strain 0.1 to 1: {lo:.3} - {hi:.3}");
+    assert!(lo > 0.55 && hi < 0.8, "ratio {lo} - {hi}");
+    let (neck, at) = worst(&r.samples, |_| true, |s| s.width_ratio * s.mid_stretch - 1.0);
+    assert!(neck < 0.05, "necking off 1/lambda_mid by {neck} at strain {at}");
+}
