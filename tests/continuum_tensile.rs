@@ -245,6 +245,13 @@ fn a_film_whose_viscosity_is_all_pair_friction_carries_two_thirds_of_the_newtoni
         .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
     eprintln!("stress / estimate from strain 0.1 to 1: {lo:.3} - {hi:.3}");
     assert!(lo > 0.55 && hi < 0.8, "ratio {lo} - {hi}");
-    let (neck, at) = worst(&r.samples, |_| true, |s| s.width_ratio * s.mid_stretch - 1.0);
-    assert!(neck < 0.05, "necking off 1/lambda_mid by {neck} at strain {at}");
+    let (neck, at) = worst(
+        &r.samples,
+        |_| true,
+        |s| s.width_ratio * s.mid_stretch - 1.0,
+    );
+    assert!(
+        neck < 0.05,
+        "necking off 1/lambda_mid by {neck} at strain {at}"
+    );
 }
