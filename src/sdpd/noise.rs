@@ -86,8 +86,8 @@ impl<const D: usize> PairNoise<D> {
     /// consistent with its reported viscosity.
     #[inline(always)]
     pub fn virial(&self, rij: &Vector<D>) -> Matrix<D> {
-        let w = self.a * rij.transpose();
-        (w + w.transpose()) * std::f64::consts::FRAC_1_SQRT_2 + self.b * rij.transpose()
+        super::viscous::a_part_virial(&self.a, rij) * std::f64::consts::FRAC_1_SQRT_2
+            + self.b * rij.transpose()
     }
 }
 

@@ -52,6 +52,14 @@ pub fn pair_friction<const D: usize>(
     (vij * (-w * fr.a), e * (-w * fr.b * e.dot(vij)))
 }
 
+/// How an a-part force `fa` enters the reported virial: fa (x) r + r (x) fa, its virial plus
+/// the transpose (module doc). The friction and the noise both go through here.
+#[inline(always)]
+pub fn a_part_virial<const D: usize>(fa: &Vector<D>, rij: &Vector<D>) -> Matrix<D> {
+    let w = fa * rij.transpose();
+    w + w.transpose()
+}
+
 /// The virial one pair's friction contributes to the reported stress: fa (x) r + r (x) fa +
 /// fb (x) r (module doc: the Newtonian-equivalent of the a-term).
 #[inline(always)]
@@ -60,8 +68,7 @@ pub fn newtonian_virial<const D: usize>(
     fb: &Vector<D>,
     rij: &Vector<D>,
 ) -> Matrix<D> {
-    let w = fa * rij.transpose();
-    w + w.transpose() + fb * rij.transpose()
+    a_part_virial(fa, rij) + fb * rij.transpose()
 }
 
 #[cfg(test)]
