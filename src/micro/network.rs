@@ -146,7 +146,19 @@ impl<const D: usize> Network<D> {
 
     /// Equilibrate, then grow bonds between gel particles closer than the capture distance
     /// while both have fewer than c_d, until the target connectivity or the formation time.
+    /// The gel forms at rest: a box built for a scene with a flow (`shear` with
+    /// `flow.gradient`) gets that flow back only once the network is formed, as in the
+    /// paper's protocol (formation, then deformation); formed under the flow, its cell would
+    /// be strained and its bonds loaded before the measurement starts.
     pub fn form(&mut self) -> Result<NetworkStats> {
+        let flow = *self.system.gradient();
+        self.system.set_gradient(Matrix::<D>::zeros());
+        let stats = self.form_at_rest()?;
+        self.system.set_gradient(flow);
+        Ok(stats)
+    }
+
+    fn form_at_rest(&mut self) -> Result<NetworkStats> {
         let p = self.params;
         let dt = self.system.dt();
         self.system.invalidate_neighbours();
@@ -448,6 +460,24 @@ mod tests {
             equilibration_time: 1.0,
             formation_time: 10.0,
         }
+    }
+
+    #[test]
+    fn a_network_forms_at_rest_and_gets_its_flow_back() {
+        // A box built for planar extension at rate 0.5: formed under the flow, 11 time units
+        // of formation would strain it by 5.5 (and the cell could not survive it).
+        let mut sys = fluid_box(20, 1, 0.01);
+        let flow = Matrix::<2>::new(-0.5, 0.0, 0.0, 0.5);
+        sys.set_gradient(flow);
+        let cell = *sys.cell.matrix();
+        let mut net = Network::new(sys, params(), 5, 0).unwrap();
+        net.form().unwrap();
+        assert_eq!(
+            *net.system.cell.matrix(),
+            cell,
+            "the cell deformed during formation"
+        );
+        assert_eq!(*net.system.gradient(), flow);
     }
 
     #[test]
