@@ -1135,3 +1135,26 @@ fn calibrate_dt_above_the_bond_limit_of_a_sweep_point() {
         &["time.dt", "bond stability limit 7.0711e-3"],
     );
 }
+
+#[test]
+fn kraynik_reinelt_box_in_3d() {
+    let text = base_with("dim = 2", "dim = 3").replacen(
+        "cells = [8, 8]",
+        "cells = [8, 8, 8]\norientation = \"kraynik_reinelt\"",
+        1,
+    );
+    let out = run_case(&text, &[]);
+    assert_rejected(&out, &["box.orientation", "dim = 3", "aligned"]);
+}
+
+#[test]
+fn unknown_box_orientation() {
+    let out = run_case(
+        &base_with(
+            "cells = [8, 8]",
+            "cells = [8, 8]\norientation = \"diagonal\"",
+        ),
+        &[],
+    );
+    assert_rejected(&out, &["box.orientation", "diagonal"]);
+}

@@ -19,6 +19,7 @@ fn full_case() -> Case {
         box_: BoxSpec {
             cells: vec![8, 8],
             spacing: 1.0,
+            orientation: BoxOrientation::KraynikReinelt,
         },
         sdpd: SdpdSpec {
             kernel: KernelKind::WendlandC2,

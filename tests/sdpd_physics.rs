@@ -273,3 +273,33 @@ fn planar_extension_of_the_2d_medium_measures_its_viscosity() {
     // The kinetic and structural parts add 1-3% in shear.
     assert!((m / eta - 1.0).abs() < 0.05, "extension viscosity {m}");
 }
+
+/// Planar extension without end: the box turned by the Kraynik–Reinelt angle maps onto
+/// itself every Hencky strain 0.9624, so the lattice-reduction remap carries it to Hencky
+/// strain 4 (8 remaps), where the aligned box stops at 1.3 (its width 30 e^-eps falls
+/// below 2 h = 8), and it still measures the medium's viscosity.
+#[test]
+fn a_kraynik_reinelt_box_extends_without_end_and_measures_the_viscosity() {
+    let eta = 5.0;
+    let flow = "gradient = [[-0.2, 0.0], [0.0, 0.2]]";
+    let length = "t_end = 20.0\nt_average_from = 1.0";
+    let aligned = shear(2, "[30, 30]", 4.0, eta, flow, length);
+    let err = run(&aligned).expect_err("an aligned box cannot reach Hencky strain 4");
+    assert!(
+        err.to_string().contains("thinner than twice the cutoff"),
+        "{err}"
+    );
+    let turned = aligned.replace(
+        "cells = [30, 30]",
+        "cells = [30, 30]\norientation = \"kraynik_reinelt\"",
+    );
+    let r = run(&turned).unwrap();
+    assert!(r.remaps >= 8, "{} remaps", r.remaps);
+    let (m, err) = viscosity(&turned, 4);
+    eprintln!(
+        "Kraynik–Reinelt box to Hencky 4: {m:.4} +- {err:.4}, {} remaps",
+        r.remaps
+    );
+    assert!(err < 0.01 * eta, "too noisy to judge: stderr {err}");
+    assert!((m / eta - 1.0).abs() < 0.05, "extension viscosity {m}");
+}

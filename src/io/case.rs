@@ -657,6 +657,26 @@ pub struct BoxSpec {
     /// Lattice spacing [length]. Number density n = spacing^-D.
     #[serde(default = "one")]
     pub spacing: f64,
+    /// How the lattice sits against the axes: along them (aligned), or turned by the
+    /// Kraynik–Reinelt angle atan(1/phi) = 31.7175 deg, under which planar extension along
+    /// x, y maps the lattice onto itself every Hencky strain 0.9624, so that the remap keeps
+    /// the box wide at any strain (a micro box in a tensile neck).
+    #[serde(default)]
+    pub orientation: BoxOrientation,
+}
+
+/// Orientation of the periodic box's lattice against the coordinate axes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoxOrientation {
+    /// Lattice vectors along the axes.
+    #[default]
+    Aligned,
+    /// (2D) The lattice turned by the Kraynik–Reinelt angle atan(1/phi) = 31.7175 deg
+    /// (phi the golden ratio): under planar extension along the axes it maps onto itself
+    /// every Hencky strain 2 ln(phi) = 0.9624, so the lattice-reduction remap keeps the
+    /// cell wide at any strain (Kraynik & Reinelt 1992; Todd & Daivis 1998).
+    KraynikReinelt,
 }
 
 /// Smoothing kernels.

@@ -318,6 +318,16 @@ pub const KEYS: &[KeyDoc] = &[
         "> 0",
         "Lattice spacing [length]. Number density n = spacing^-D.",
     ),
+    key(
+        "box.orientation",
+        Choice(&["aligned", "kraynik_reinelt"]),
+        Some("\"aligned\""),
+        "aligned or kraynik_reinelt (2D only)",
+        "How the lattice sits against the axes: along them (aligned), or turned by the \
+         Kraynik–Reinelt angle atan(1/phi) = 31.7175 deg, under which planar extension along \
+         x, y maps the lattice onto itself every Hencky strain 0.9624, so that the remap keeps \
+         the box wide at any strain (a micro box in a tensile neck).",
+    ),
     // [sdpd]
     key(
         "sdpd.kernel",

@@ -732,6 +732,16 @@ impl Case {
             ));
         }
         positive("box.spacing", b.spacing)?;
+        if b.orientation == crate::io::case::BoxOrientation::KraynikReinelt && self.dim != 2 {
+            return Err(Error::case(
+                "box.orientation",
+                format!(
+                    "\"kraynik_reinelt\" is the 2D lattice orientation for planar extension; \
+                     dim = {} needs \"aligned\"",
+                    self.dim
+                ),
+            ));
+        }
         Ok(())
     }
 

@@ -1,7 +1,7 @@
 //! Turn a validated case into a ready periodic SDPD system: lattice, fluid, random stream,
 //! velocities, the time step (checked against the stability limits) and the imposed flow.
 
-use crate::io::case::ModelKind;
+use crate::io::case::{BoxOrientation, ModelKind};
 use crate::io::Case;
 use crate::micro::cell::{Cell, Matrix, Vector};
 use crate::sdpd::bonds::Morse;
@@ -84,6 +84,25 @@ pub fn network_bonds(case: &Case) -> Option<Morse> {
     })
 }
 
+/// The rotation that puts the box's lattice in `orientation` (identity for `aligned`).
+pub fn orientation<const D: usize>(orientation: BoxOrientation) -> Matrix<D> {
+    match orientation {
+        BoxOrientation::Aligned => Matrix::<D>::identity(),
+        BoxOrientation::KraynikReinelt => {
+            // tan(theta) = 1/phi: the eigenvectors of the cat map [[2, 1], [1, 1]], whose
+            // eigenvalue phi^2 is the stretch of one period.
+            let theta = (2.0 / (1.0 + 5f64.sqrt())).atan();
+            let (s, c) = theta.sin_cos();
+            Matrix::<D>::from_fn(|i, j| match (i, j) {
+                (0, 0) | (1, 1) => c,
+                (1, 0) => s,
+                (0, 1) => -s,
+                _ => f64::from(u8::from(i == j)),
+            })
+        }
+    }
+}
+
 /// A system ready to run and the quantities derived on the way.
 pub struct Setup<const D: usize> {
     /// The system, forces evaluated, velocities drawn.
@@ -113,8 +132,12 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
         p_background: sd.p_background,
     };
     let fluid = Fluid::new(D, kernel, eos, sd.eta, sd.zeta, sd.kbt);
-    let cell = Cell::orthorhombic(std::array::from_fn(|k| cells[k] as f64 * spacing));
-    let particles = Particles::new(lattice::<D>(&cells, spacing), sd.mass);
+    let turn = orientation::<D>(case.box_.orientation);
+    let cell = Cell::from_matrix(
+        turn * Matrix::<D>::from_diagonal(&Vector::<D>::from_fn(|k, _| cells[k] as f64 * spacing)),
+    );
+    let sites = lattice::<D>(&cells, spacing).into_iter().map(|r| turn * r);
+    let particles = Particles::new(sites.collect(), sd.mass);
     let rng = noise::stream(case.seed, replica);
 
     let mut system = System::new(particles, cell, fluid, rng, 1.0)?;
