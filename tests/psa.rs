@@ -9,7 +9,7 @@
 
 mod common;
 
-use lhmm::continuum::curve::{CurveFigures, Point};
+use lhmm::continuum::curve::{CurveFigures, FailureMode, Point};
 use std::path::{Path, PathBuf};
 
 /// (omega, G', G'', stderr G', stderr G'') rows of a `saos.csv`.
@@ -137,25 +137,40 @@ fn tensile_signatures_of_ad1_to_ad4() {
             small(other)
         );
     }
-    // AD3 fails, with the broken-bond fraction at failure over 3x that at the peak. At
-    // nx = 6 this is the pinch-off of an under-resolved neck weakened by the broken bonds:
-    // at nx = 12 the same film thins without failing to strain 1.5 (README, "The PSA
-    // study"), so this checks the detection on the quick case, not the paper's brittle
-    // failure.
+    // AD3 fails, and its network carries the failure: the broken-bond fraction at failure
+    // is over 3x that at the peak (curve::FailureMode::Network). Its micro boxes lose their
+    // network stress in extension first of the four (tests/network_extension.rs); in the
+    // film that loss shows when the neck has strained them far enough.
     let f3 = ad3.1.failure_strain.expect("AD3 fails within the run");
+    assert_eq!(
+        ad3.1.failure_mode,
+        Some(FailureMode::Network),
+        "{:?}",
+        ad3.1
+    );
     assert!(
         ad3.1.broken_at_failure > 3.0 * ad3.1.broken_at_peak && ad3.1.broken_at_failure > 0.1,
         "AD3's bonds at failure {} vs at the peak {}",
         ad3.1.broken_at_failure,
         ad3.1.broken_at_peak
     );
-    // Not asserted: AD4 failing after AD3. At this film resolution (nx = 6) AD4's failure is
-    // the pinch-off of an under-resolved neck (bonds broken < 1%), and its strain moves
-    // with the shifting coefficient: after AD3's at shift_coefficient = 3 (3 seeds), before
-    // it at 4. Printed for the record.
+    // AD3's is the only failure of a network, so the first: the others' late load losses
+    // at nx = 6 (if any) are pinch-offs of the under-resolved neck with under 1% of the
+    // bonds broken, whose strain moves with the seed and with K_s within its calibration
+    // scatter (README, "The PSA study").
+    for (s, other) in [("ad1", ad1), ("ad2", ad2), ("ad4", ad4)] {
+        if other.1.failure_strain.is_some() {
+            assert_eq!(
+                other.1.failure_mode,
+                Some(FailureMode::Neck),
+                "{s}: {:?}",
+                other.1
+            );
+        }
+    }
     eprintln!(
-        "failure strains: AD3 {f3}, AD4 {:?}, AD1 {:?}",
-        ad4.1.failure_strain, ad1.1.failure_strain
+        "failure strains: AD3 {f3}, AD4 {:?} {:?}, AD1 {:?} {:?}",
+        ad4.1.failure_strain, ad4.1.failure_mode, ad1.1.failure_strain, ad1.1.failure_mode
     );
     // AD1 holds a sustained level: from strain 0.1 to 80% of its failure strain (or of the
     // run) its smoothed stress stays above half its peak.

@@ -11,6 +11,10 @@
 //! the maximum of eta_E at which it has fallen to half that maximum. A flowing, liquid-like
 //! film (whose stress falls by (L0/L)^2 without anything breaking) does not fail by this
 //! rule; a rupture, whose load goes to zero, does.
+//!
+//! A failure is then told apart by what carried it ([`FailureMode`]): the network, when the
+//! broken-bond fraction has jumped from the peak to the failure (the paper's brittle
+//! failure), or the neck, when the load went with the network intact (a viscous pinch-off).
 
 /// Half-width of the running mean, in samples.
 pub const SMOOTH: usize = 2;
@@ -19,6 +23,21 @@ pub const SMOOTH: usize = 2;
 /// which is largest at the first instant of a pull (4 eta V / L0) and decays while the
 /// polymer stress builds up, is not the material's peak.
 pub const PEAK_FROM_STRAIN: f64 = 0.1;
+
+/// A failure is the network's when the broken-bond fraction at failure exceeds that at the
+/// peak by at least this (and is at least twice it).
+pub const NETWORK_FAILURE_JUMP: f64 = 0.05;
+
+/// What carried a failure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureMode {
+    /// The broken-bond fraction jumped between the peak and the failure
+    /// ([`NETWORK_FAILURE_JUMP`]): the load went with the network.
+    Network,
+    /// The load collapsed with the network intact: the neck pinched off.
+    Neck,
+}
 
 /// One row of a tensile curve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,6 +62,8 @@ pub struct CurveFigures {
     /// First strain at which stress (1 + strain)^2 has fallen to half its maximum (`None`:
     /// no failure in the run).
     pub failure_strain: Option<f64>,
+    /// What carried the failure (`None`: no failure).
+    pub failure_mode: Option<FailureMode>,
     /// Broken-bond fraction at the peak (against `broken_at_failure`: the jump that goes
     /// with failure).
     pub broken_at_peak: f64,
@@ -87,12 +108,25 @@ impl CurveFigures {
             .filter(|&k| points[k].strain >= PEAK_FROM_STRAIN && points[k].strain <= level_to)
             .map(|k| stress[k])
             .fold(f64::INFINITY, f64::min);
+        let (broken_at_peak, broken_at_failure) = (
+            points[k_peak].broken_bond_fraction,
+            points[until].broken_bond_fraction,
+        );
+        let jumped = broken_at_failure >= broken_at_peak + NETWORK_FAILURE_JUMP
+            && broken_at_failure >= 2.0 * broken_at_peak;
         Some(CurveFigures {
             peak_stress: stress[k_peak],
             strain_at_peak: points[k_peak].strain,
             failure_strain: fail.map(|k| points[k].strain),
-            broken_at_peak: points[k_peak].broken_bond_fraction,
-            broken_at_failure: points[until].broken_bond_fraction,
+            failure_mode: fail.map(|_| {
+                if jumped {
+                    FailureMode::Network
+                } else {
+                    FailureMode::Neck
+                }
+            }),
+            broken_at_peak,
+            broken_at_failure,
             min_width_ratio: points[..=until]
                 .iter()
                 .map(|p| p.width_ratio)
@@ -166,6 +200,7 @@ mod tests {
         assert!((f.failure_strain.unwrap() - 0.8).abs() < 1e-12);
         assert!((f.min_width_ratio - 0.6).abs() < 1e-12);
         assert_eq!(f.broken_at_failure, 0.5);
+        assert_eq!(f.failure_mode, Some(FailureMode::Network));
         // Lowest smoothed stress over strains 0.1 to 0.64: 1.8 (at 0.6).
         assert!(
             (f.level_ratio - 1.8 / 4.0).abs() < 1e-12,
@@ -192,6 +227,28 @@ mod tests {
             "{:?}",
             g.failure_strain
         );
+        assert_eq!(f.failure_mode, None);
+    }
+
+    #[test]
+    fn a_load_lost_with_the_network_intact_is_a_pinch_off() {
+        // The same collapse as above, once with the bonds breaking from 0.02 at the peak to
+        // 0.2, once with 0.02 -> 0.06 (a jump below NETWORK_FAILURE_JUMP).
+        let s = [9.0, 4.0, 4.0, 4.0, 4.0, 4.0, 1.0, 0.0, 0.0, 1.0, 0.0];
+        let with = |after: f64| -> Vec<Point> {
+            curve(&s)
+                .into_iter()
+                .map(|mut p| {
+                    p.broken_bond_fraction = if p.strain > 0.55 { after } else { 0.02 };
+                    p
+                })
+                .collect()
+        };
+        let network = CurveFigures::of(&with(0.2)).unwrap();
+        assert_eq!(network.failure_mode, Some(FailureMode::Network));
+        let neck = CurveFigures::of(&with(0.06)).unwrap();
+        assert_eq!(neck.failure_strain, network.failure_strain);
+        assert_eq!(neck.failure_mode, Some(FailureMode::Neck));
     }
 
     #[test]
