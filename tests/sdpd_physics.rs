@@ -19,15 +19,22 @@ fn out_dir() -> PathBuf {
     dir
 }
 
-fn run(text: &str) -> Result<ReplicaResult, Error> {
+/// Replicas 0..n of a case, each on its own random stream.
+fn run_replicas(text: &str, n: usize) -> Vec<Result<ReplicaResult, Error>> {
     let case = case_from_str(text, "test case").expect("valid test case");
     let out = out_dir();
-    let r = match case.dim {
-        2 => run_replica::<2>(&case, 0, 0, &out),
-        _ => run_replica::<3>(&case, 0, 0, &out),
-    };
+    let r = (0..n)
+        .map(|k| match case.dim {
+            2 => run_replica::<2>(&case, k, 0, &out),
+            _ => run_replica::<3>(&case, k, 0, &out),
+        })
+        .collect();
     std::fs::remove_dir_all(&out).ok();
     r
+}
+
+fn run(text: &str) -> Result<ReplicaResult, Error> {
+    run_replicas(text, 1).remove(0)
 }
 
 fn equilibrium(dim: usize, cells: &str, kernel: &str, length: &str) -> String {
@@ -120,16 +127,16 @@ stress_every = 20
 /// Mean shear viscosity sxy/gamma_dot over `replicas` independent replicas, with the
 /// standard error of that mean.
 fn viscosity(text: &str, replicas: usize) -> (f64, f64) {
-    let case = case_from_str(text, "test case").expect("valid test case");
-    let out = out_dir();
-    let v: Vec<f64> = (0..replicas)
-        .map(|k| match case.dim {
-            2 => run_replica::<2>(&case, k, 0, &out),
-            _ => run_replica::<3>(&case, k, 0, &out),
-        })
-        .map(|r| r.unwrap().viscosity)
+    let runs: Vec<ReplicaResult> = run_replicas(text, replicas)
+        .into_iter()
+        .map(Result::unwrap)
         .collect();
-    std::fs::remove_dir_all(&out).ok();
+    mean_viscosity(&runs)
+}
+
+/// Mean viscosity of replica results and the standard error of that mean.
+fn mean_viscosity(runs: &[ReplicaResult]) -> (f64, f64) {
+    let v: Vec<f64> = runs.iter().map(|r| r.viscosity).collect();
     let n = v.len() as f64;
     let mean = v.iter().sum::<f64>() / n;
     let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
@@ -293,13 +300,14 @@ fn a_kraynik_reinelt_box_extends_without_end_and_measures_the_viscosity() {
         "cells = [30, 30]",
         "cells = [30, 30]\norientation = \"kraynik_reinelt\"",
     );
-    let r = run(&turned).unwrap();
-    assert!(r.remaps >= 8, "{} remaps", r.remaps);
-    let (m, err) = viscosity(&turned, 4);
-    eprintln!(
-        "Kraynik–Reinelt box to Hencky 4: {m:.4} +- {err:.4}, {} remaps",
-        r.remaps
-    );
+    let runs: Vec<ReplicaResult> = run_replicas(&turned, 4)
+        .into_iter()
+        .map(Result::unwrap)
+        .collect();
+    let remaps = runs[0].remaps;
+    assert!(remaps >= 8, "{remaps} remaps");
+    let (m, err) = mean_viscosity(&runs);
+    eprintln!("Kraynik–Reinelt box to Hencky 4: {m:.4} +- {err:.4}, {remaps} remaps");
     assert!(err < 0.01 * eta, "too noisy to judge: stderr {err}");
     assert!((m / eta - 1.0).abs() < 0.05, "extension viscosity {m}");
 }

@@ -93,12 +93,12 @@ pub fn orientation<const D: usize>(orientation: BoxOrientation) -> Matrix<D> {
             // eigenvalue phi^2 is the stretch of one period.
             let theta = (2.0 / (1.0 + 5f64.sqrt())).atan();
             let (s, c) = theta.sin_cos();
-            Matrix::<D>::from_fn(|i, j| match (i, j) {
-                (0, 0) | (1, 1) => c,
-                (1, 0) => s,
-                (0, 1) => -s,
-                _ => f64::from(u8::from(i == j)),
-            })
+            let mut turn = Matrix::<D>::identity();
+            turn[(0, 0)] = c;
+            turn[(0, 1)] = -s;
+            turn[(1, 0)] = s;
+            turn[(1, 1)] = c;
+            turn
         }
     }
 }
