@@ -181,6 +181,25 @@ fn tensile_signatures_of_ad1_to_ad4() {
     );
     // AD2, liquid-like, does not fail by the rule: its load falls like a viscous film's.
     assert_eq!(ad2.1.failure_strain, None, "AD2 flows, it does not break");
+    // The width is kinematic, whatever the material: the 2D film keeps its area (at Mach
+    // <= 0.1 its density changes by under 3%), so until failure each sample's mid-height
+    // width d/d0 stays within the neck's shape of L0/L = 1/(1 + strain) to strain 1. This is
+    // why the paper's "AD2 contracts most" is not a property of this model (README, "The PSA
+    // study"): at equal strain the four widths differ by less than their seed scatter.
+    for (s, (points, f)) in samples.iter().zip(&curves) {
+        let until = f.failure_strain.unwrap_or(f64::INFINITY).min(1.0);
+        for p in points
+            .iter()
+            .filter(|p| p.strain > 0.0 && p.strain <= until)
+        {
+            let kinematic = p.width_ratio * (1.0 + p.strain);
+            assert!(
+                (0.82..1.08).contains(&kinematic),
+                "{s}: d/d0 (1 + strain) = {kinematic} at strain {}",
+                p.strain
+            );
+        }
+    }
 
     // The figures of the four runs, normalised by AD1 as in the paper.
     let figs = tmp.join("figures");
