@@ -8,9 +8,11 @@
 //! pulled at a constant speed V, an intact film thinning uniformly carries a viscous
 //! engineering stress 4 eta V / (L0 (1 + eps)^2), so `eta_E ~ stress (1 + eps)^2` is its
 //! apparent extensional viscosity up to the constant L0/V. Failure is the first strain after
-//! the maximum of eta_E at which it has fallen to half that maximum. A flowing, liquid-like
-//! film (whose stress falls by (L0/L)^2 without anything breaking) does not fail by this
-//! rule; a rupture, whose load goes to zero, does.
+//! the maximum of eta_E from which it stays at or below half that maximum to the end of the
+//! run. A flowing, liquid-like film (whose stress falls by (L0/L)^2 without anything
+//! breaking) does not fail by this rule, nor does one whose load dips to half and recovers
+//! (a network breaking up in a film that flows on); a rupture, whose load goes to zero and
+//! stays there, does.
 //!
 //! A failure is then told apart by what carried it ([`FailureMode`]): the network, when the
 //! broken-bond fraction has jumped from the peak to the failure (the paper's brittle
@@ -59,8 +61,8 @@ pub struct CurveFigures {
     pub peak_stress: f64,
     /// Strain at the largest (smoothed) stress.
     pub strain_at_peak: f64,
-    /// First strain at which stress (1 + strain)^2 has fallen to half its maximum (`None`:
-    /// no failure in the run).
+    /// First strain from which stress (1 + strain)^2 stays at or below half its maximum to
+    /// the end of the run (`None`: no failure in the run).
     pub failure_strain: Option<f64>,
     /// What carried the failure (`None`: no failure).
     pub failure_mode: Option<FailureMode>,
@@ -101,7 +103,15 @@ impl CurveFigures {
             .map(|k| stress[k] * (1.0 + points[k].strain).powi(2))
             .collect();
         let k_eta = argmax(&eta_e)?;
-        let fail = (k_eta + 1..n).find(|&k| eta_e[k] <= 0.5 * eta_e[k_eta]);
+        // The first sample from which eta_E stays at or below half its maximum: a film that
+        // has separated does not regain its load, a dip that recovers is no failure.
+        let mut fail = None;
+        for k in (k_eta + 1..n).rev() {
+            if eta_e[k] > 0.5 * eta_e[k_eta] {
+                break;
+            }
+            fail = Some(k);
+        }
         let until = fail.unwrap_or(n - 1);
         let level_to = 0.8 * points[until].strain;
         let level = (0..until)
@@ -228,6 +238,33 @@ mod tests {
             g.failure_strain
         );
         assert_eq!(f.failure_mode, None);
+    }
+
+    #[test]
+    fn a_dip_that_recovers_is_not_failure() {
+        // eta_E = stress (1 + strain)^2 at 4, dipping to 0.2 over strains 0.5-0.8 and back at
+        // 3 (0.75 of it) to the end. Smoothed, it falls to 0.65 of a maximum 3.78 and recovers:
+        // no failure (the first-crossing rule would say 0.6). The same dip with the load gone
+        // from strain 1.3 fails where it stays below half: at 1.3 (1.38 < 1.89).
+        let eta = |k: usize| match k {
+            5..=8 => 0.2,
+            0..=4 => 4.0,
+            _ => 3.0,
+        };
+        let stress = |eta: &dyn Fn(usize) -> f64| -> Vec<f64> {
+            (0..18)
+                .map(|k| eta(k) / (1.0 + 0.1 * k as f64).powi(2))
+                .collect()
+        };
+        let f = CurveFigures::of(&curve(&stress(&eta))).unwrap();
+        assert_eq!(f.failure_strain, None, "{f:?}");
+        let gone = |k: usize| if k < 13 { eta(k) } else { 0.0 };
+        let g = CurveFigures::of(&curve(&stress(&gone))).unwrap();
+        assert!(
+            (g.failure_strain.unwrap() - 1.3).abs() < 1e-9,
+            "{:?}",
+            g.failure_strain
+        );
     }
 
     #[test]
