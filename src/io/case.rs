@@ -268,12 +268,16 @@ pub struct CalibrateSpec {
     pub k_s: Vec<f64>,
     /// Crosslinking degrees c_d of the sweep (they replace micro.network.c_d).
     pub c_d: Vec<usize>,
-    /// Model stress per measured stress unit: G_model = g_scale x G_measured.
-    #[serde(default = "one")]
-    pub g_scale: f64,
+    /// Gel volume fractions phi_gel of the sweep, e.g. within the measured gel content's
+    /// uncertainty (absent: micro.network.phi_gel alone).
+    #[serde(default)]
+    pub phi_gel: Option<Vec<f64>>,
+    /// Model stress per measured stress unit: G_model = g_scale x G_measured (absent:
+    /// fitted).
+    #[serde(default)]
+    pub g_scale: Option<f64>,
     /// Model frequency per measured frequency unit: omega_model = omega_scale x
-    /// omega_measured (absent: the highest measured frequency maps onto the highest SAOS
-    /// frequency).
+    /// omega_measured (absent: fitted).
     #[serde(default)]
     pub omega_scale: Option<f64>,
     /// A tensile case written as `calibrated-tensile.toml` with the chosen micro.network

@@ -819,11 +819,20 @@ pub const KEYS: &[KeyDoc] = &[
         "Crosslinking degrees c_d of the sweep (they replace micro.network.c_d).",
     ),
     key(
+        "calibrate.phi_gel",
+        FloatArray,
+        None,
+        "non-empty, each in (0, 1], each once",
+        "Gel volume fractions phi_gel of the sweep, e.g. within the measured gel content's \
+         uncertainty (absent: micro.network.phi_gel alone).",
+    ),
+    key(
         "calibrate.g_scale",
         Float,
-        Some("1.0"),
+        None,
         "> 0",
-        "Model stress per measured stress unit: G_model = g_scale x G_measured.",
+        "Model stress per measured stress unit: G_model = g_scale x G_measured (absent: \
+         fitted).",
     ),
     key(
         "calibrate.omega_scale",
@@ -831,8 +840,7 @@ pub const KEYS: &[KeyDoc] = &[
         None,
         "> 0",
         "Model frequency per measured frequency unit: omega_model = omega_scale x \
-         omega_measured (absent: the highest measured frequency maps onto the highest SAOS \
-         frequency).",
+         omega_measured (absent: fitted).",
     ),
     key(
         "calibrate.tensile_case",

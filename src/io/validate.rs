@@ -1213,12 +1213,31 @@ impl Case {
                  (one saved set of realizations) does not apply",
             ));
         }
-        positive("calibrate.g_scale", c.g_scale)?;
+        if let Some(g) = c.g_scale {
+            positive("calibrate.g_scale", g)?;
+        }
         if let Some(w) = c.omega_scale {
             positive("calibrate.omega_scale", w)?;
         }
-        let measured = crate::scene::calibrate::Measured::read(std::path::Path::new(&c.measured))?;
-        measured.on_frequencies(&omegas, c.g_scale, c.omega_scale)?;
+        if let Some(phis) = &c.phi_gel {
+            if phis.is_empty() {
+                return Err(Error::case(
+                    "calibrate.phi_gel",
+                    "is empty: list the gel fractions to sweep, or leave it out to keep \
+                     micro.network.phi_gel",
+                ));
+            }
+            for (i, &p) in phis.iter().enumerate() {
+                let key = format!("calibrate.phi_gel[{i}]");
+                if !(p > 0.0 && p <= 1.0) {
+                    return Err(Error::case(key, format!("must be in (0, 1], got {p}")));
+                }
+                if phis[..i].contains(&p) {
+                    return Err(Error::case(key, format!("{p} is listed twice")));
+                }
+            }
+        }
+        crate::scene::calibrate::check_measured(self)?;
         if let Some(t) = &c.tensile_case {
             crate::scene::calibrate::load_tensile_case(std::path::Path::new(t))?;
         }
