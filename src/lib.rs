@@ -9,7 +9,8 @@
 //! - [`coupling`]: placement of the micro simulations, the exchange of every interval;
 //! - [`io`]: case parsing and validation (the only place that sees TOML), outputs;
 //! - [`scene`]: scene drivers (equilibrium, shear, saos, form, channel, ...);
-//! - [`parallel`]: MPI roles and transport.
+//! - [`parallel`]: MPI roles and transport;
+//! - [`units`]: the physical units of the model units (`[units]`), as plain conversions.
 
 // Structure-of-arrays loops index several parallel arrays by one index; an iterator zip of
 // five arrays reads worse than the index.
@@ -24,5 +25,6 @@ pub mod micro;
 pub mod parallel;
 pub mod scene;
 pub mod sdpd;
+pub mod units;
 
 pub use error::{Error, Result};

@@ -1158,3 +1158,27 @@ fn unknown_box_orientation() {
     );
     assert_rejected(&out, &["box.orientation", "diagonal"]);
 }
+
+#[test]
+fn negative_stress_unit() {
+    let out = run_case(&format!("{BASE}[units]\nstress = -1\n"), &[]);
+    assert_rejected(&out, &["units.stress", "finite and > 0", "-1"]);
+}
+
+#[test]
+fn zero_time_unit() {
+    let out = run_case(&format!("{BASE}[units]\ntime = 0.0\n"), &[]);
+    assert_rejected(&out, &["units.time", "finite and > 0"]);
+}
+
+#[test]
+fn unknown_key_in_units() {
+    let out = run_case(&format!("{BASE}[units]\nfoo = 1.0\n"), &[]);
+    assert_rejected(&out, &["units.foo", "length, time, stress"]);
+}
+
+#[test]
+fn bad_unit_from_the_command_line() {
+    let out = run_case(BASE, &["--set", "units.length=-1e-3"]);
+    assert_rejected(&out, &["units.length", "finite and > 0"]);
+}

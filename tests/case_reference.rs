@@ -178,6 +178,11 @@ fn full_case() -> Case {
             keep: 3,
             at_end: false,
         },
+        units: Some(UnitsSpec {
+            length: Some(1e-4),
+            time: Some(0.01),
+            stress: Some(2.0e4),
+        }),
     }
 }
 
@@ -274,7 +279,8 @@ fn reference_defaults_are_the_serde_defaults() {
                    [channel]\ntimes = [1.0]\n\
                    [coupling]\nt_coupling = 0.1\n\
                    [coupling.adaptive]\n\
-                   [tensile]\npull_speed = 0.1\n";
+                   [tensile]\npull_speed = 0.1\n\
+                   [units]\n";
     let case: Case = toml::from_str(minimal).unwrap();
     let table = Table::try_from(&case).unwrap();
     let lookup = |path: &str| -> Option<Value> {
@@ -320,6 +326,7 @@ const STRUCT_SECTIONS: &[(&str, &str)] = &[
     ("CouplingSpec", "coupling"),
     ("MacroSpec", "macro"),
     ("CheckpointSpec", "checkpoint"),
+    ("UnitsSpec", "units"),
 ];
 
 /// (dotted path, doc comment) of every field of the case structs, read from case.rs.

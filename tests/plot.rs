@@ -795,3 +795,193 @@ fn a_directory_without_outputs_is_an_error() {
     );
     assert!(!d.join("moduli.png").exists());
 }
+
+/// Physical units: runs whose case has [units] are plotted in Pa and rad/s from their
+/// physical columns, and a measured curve must be in the same units as the runs (its header
+/// names them): Pa against a run without [units], or model units against one with, exits 2
+/// naming the file; with --normalise both kinds are allowed.
+#[test]
+fn measured_curves_in_pa_need_runs_with_units() {
+    if !plotting_available() {
+        return;
+    }
+    let r = runs();
+    let units = ["units.time=0.01", "units.stress=2.0e4"];
+    let tensile_si = temp_dir("tensile-si");
+    run_case(
+        "cases/validation/tensile-newtonian.toml",
+        &["tensile.final_strain=0.2", units[0], units[1]],
+        &tensile_si,
+    );
+    let saos_si = temp_dir("saos-si");
+    run_case(
+        "cases/micro/saos-oldroyd-b.toml",
+        &["saos.n_omega=4", units[0], units[1]],
+        &saos_si,
+    );
+    let out = temp_dir("units-measured");
+    let tensile_pa = out.join("tensile-pa.csv");
+    std::fs::write(
+        &tensile_pa,
+        "strain,stress_pa\n0.05,9000\n0.1,9500\n0.2,8000\n",
+    )
+    .unwrap();
+    let tensile_model = out.join("tensile-model.csv");
+    std::fs::write(&tensile_model, "strain,stress\n0.05,0.4\n0.1,0.45\n").unwrap();
+    let moduli_pa = out.join("moduli-pa.csv");
+    std::fs::write(
+        &moduli_pa,
+        "omega_rad_s,g_storage_pa,g_loss_pa\n10,300,2000\n100,10000,10000\n1000,19000,2000\n",
+    )
+    .unwrap();
+    let arg = |label: &str, p: &Path| format!("{label}={}", s(p));
+
+    // Pa against runs without [units]: exit 2, the file and the remedy named.
+    for (run, label, m) in [
+        (&r.tensile_a, "tensile-a", &tensile_pa),
+        (&r.saos_a, "saos-a", &moduli_pa),
+    ] {
+        let o = plot(&[s(run), "--measured", &arg(label, m)]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(s(m)) && err.contains("[units]") && err.contains("physical units"),
+            "{err}"
+        );
+    }
+    // Model units against a run with [units]: exit 2 as well.
+    let o = plot(&[
+        s(&tensile_si),
+        "--measured",
+        &arg("tensile-si", &tensile_model),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(s(&tensile_model)) && err.contains("model units"),
+        "{err}"
+    );
+
+    // Pa against Pa: plotted from the physical columns.
+    plot_ok(&[
+        s(&tensile_si),
+        "--measured",
+        &arg("tensile-si", &tensile_pa),
+    ]);
+    let t = csv(&tensile_si.join("tensile.csv"));
+    for (model, pa) in [("stress", "stress_pa"), ("stress_mean", "stress_mean_pa")] {
+        let expect: Vec<f64> = t[model].iter().map(|x| x * 2.0e4).collect();
+        assert_eq!(t[pa], expect, "{pa} = {model} x units.stress");
+    }
+    let f = figure(&tensile_si, "stress-strain");
+    assert_eq!(f["units"], "physical");
+    check_series(
+        &f,
+        "tensile-si",
+        "stress",
+        &t["strain"],
+        &t["stress_mean_pa"],
+    );
+    assert_eq!(
+        series(&f, "tensile-si", "stress")[0]["column"],
+        "stress_mean_pa"
+    );
+    let m = csv(&tensile_pa);
+    check_series(
+        &f,
+        "measured tensile-si",
+        "stress",
+        &m["strain"],
+        &m["stress_pa"],
+    );
+    plot_ok(&[s(&saos_si), "--measured", &arg("saos-si", &moduli_pa)]);
+    let t = csv(&saos_si.join("saos.csv"));
+    let f = figure(&saos_si, "moduli");
+    assert_eq!(f["units"], "physical");
+    for q in ["g_storage", "g_loss"] {
+        let pa = format!("{q}_pa");
+        check_series(&f, "saos-si", q, &t["omega_rad_s"], &t[&pa]);
+        let m = csv(&moduli_pa);
+        check_series(&f, "measured saos-si", q, &m["omega_rad_s"], &m[&pa]);
+    }
+    let w: Vec<f64> = t["omega"].iter().map(|w| w / 0.01).collect();
+    assert_eq!(t["omega_rad_s"], w, "omega_rad_s = omega / units.time");
+    // A run without [units] stays in model units.
+    plot_ok(&[s(&r.saos_a)]);
+    assert_eq!(figure(&r.saos_a, "moduli")["units"], "model");
+
+    // --normalise: dimensionless, both kinds at once, each by its own reference.
+    let moduli_model = out.join("moduli-model.csv");
+    std::fs::write(
+        &moduli_model,
+        "omega,g_storage,g_loss\n0.1,0.01,0.1\n1,0.5,0.5\n10,1.0,0.1\n",
+    )
+    .unwrap();
+    let both = temp_dir("units-normalised");
+    let labelled = |reference: &str, measured: &[(&str, &Path)]| -> Vec<String> {
+        let mut a: Vec<String> = [s(&r.saos_a), s(&saos_si), "--labels", "A,B", "--normalise"]
+            .iter()
+            .map(|x| x.to_string())
+            .collect();
+        a.push(reference.to_string());
+        for (label, m) in measured {
+            a.push("--measured".into());
+            a.push(arg(label, m));
+        }
+        a.extend(["--out".to_string(), s(&both).to_string()]);
+        a
+    };
+    let args = labelled("B", &[("A", &moduli_model), ("B", &moduli_pa)]);
+    plot_ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let f = figure(&both, "moduli");
+    assert_eq!(f["units"], "normalised");
+    let a = csv(&r.saos_a.join("saos.csv"));
+    let (g0, w0) = (max(&t["g_storage"]), max(&t["omega"]));
+    // The runs by B's model columns...
+    check_series(
+        &f,
+        "A",
+        "g_storage",
+        &scaled(&a["omega"], w0),
+        &scaled(&a["g_storage"], g0),
+    );
+    // ... the measured B (Pa) by itself, the measured A (model units, no measured B in
+    // model units) by the simulated B's scales.
+    let mp = csv(&moduli_pa);
+    check_series(
+        &f,
+        "measured B",
+        "g_storage",
+        &scaled(&mp["omega_rad_s"], max(&mp["omega_rad_s"])),
+        &scaled(&mp["g_storage_pa"], max(&mp["g_storage_pa"])),
+    );
+    let mm = csv(&moduli_model);
+    check_series(
+        &f,
+        "measured A",
+        "g_storage",
+        &scaled(&mm["omega"], w0),
+        &scaled(&mm["g_storage"], g0),
+    );
+    // A curve in Pa without a measured reference in Pa goes by the simulated reference's
+    // scales in Pa and rad/s, which need its [units]: A has none, an error...
+    let args = labelled("A", &[("B", &moduli_pa)]);
+    let o = plot(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("[units]") && err.contains(s(&moduli_pa)),
+        "{err}"
+    );
+    // ... B has them: its scales times units.stress, over units.time.
+    let args = labelled("B", &[("A", &moduli_pa)]);
+    plot_ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let f = figure(&both, "moduli");
+    check_series(
+        &f,
+        "measured A",
+        "g_storage",
+        &scaled(&mp["omega_rad_s"], w0 / 0.01),
+        &scaled(&mp["g_storage_pa"], g0 * 2.0e4),
+    );
+}

@@ -73,6 +73,41 @@ pub struct Case {
     /// SIGUSR1 always writes a last checkpoint and stops with exit code 5.
     #[serde(default)]
     pub checkpoint: CheckpointSpec,
+    /// Physical units of the model units (absent: outputs in model units only): with them
+    /// `tensile.csv`, `saos.csv`, `stress.csv` and `summary.json` also carry SI columns
+    /// (`stress_pa`, `omega_rad_s`, `time_s`, ...), added after the model ones.
+    #[serde(default)]
+    pub units: Option<UnitsSpec>,
+}
+
+/// What one model unit is in SI units; each key is optional, and a physical column is
+/// written only when the units it needs are given.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UnitsSpec {
+    /// One model length unit in metres [m per model length].
+    #[serde(default)]
+    pub length: Option<f64>,
+    /// One model time unit in seconds [s per model time]; angular frequencies convert as
+    /// omega [rad/s] = omega_model / time.
+    #[serde(default)]
+    pub time: Option<f64>,
+    /// One model stress unit in pascals [Pa per model stress] (a coupled film: the micro
+    /// unit over coupling.alpha; see README "Physical units").
+    #[serde(default)]
+    pub stress: Option<f64>,
+}
+
+impl Case {
+    /// The typed unit conversions of `[units]` (every one `None` without the table).
+    pub fn units(&self) -> crate::units::Units {
+        self.units
+            .map_or_else(crate::units::Units::default, |u| crate::units::Units {
+                length: u.length,
+                time: u.time,
+                stress: u.stress,
+            })
+    }
 }
 
 /// Checkpoints of a macroscale run (parallel HDF5 in `<out>/checkpoints/`).

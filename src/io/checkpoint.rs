@@ -30,12 +30,14 @@ pub const FORMAT: &str = "lhmm-mpi checkpoint";
 pub const VERSION: u64 = 2;
 
 /// Case keys (dotted prefixes) that do not change the physics of a run, so a restart may
-/// change them: outputs, checkpoints, the rank layout and how long the run goes on.
+/// change them: outputs, checkpoints, the rank layout, how long the run goes on and the
+/// physical units the outputs are also written in.
 pub const NON_PHYSICS: &[&str] = &[
     "output",
     "checkpoint",
     "run.macro_ranks",
     "tensile.final_strain",
+    "units",
 ];
 
 /// What identifies a case for restarts.

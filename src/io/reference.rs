@@ -218,6 +218,14 @@ pub const SECTIONS: &[SectionDoc] = &[
               HDF5 files in `<out>/checkpoints/`, continued with `--restart FILE|latest`). A \
               SIGTERM or SIGUSR1 always writes a last checkpoint and stops with exit code 5.",
     },
+    SectionDoc {
+        path: "units",
+        required: false,
+        array: false,
+        doc: "Physical units of the model units (absent: outputs in model units only): with \
+              them `tensile.csv`, `saos.csv`, `stress.csv` and `summary.json` also carry SI \
+              columns (`stress_pa`, `omega_rad_s`, `time_s`, ...), added after the model ones.",
+    },
 ];
 
 /// Scene names accepted by `scene`.
@@ -1182,6 +1190,30 @@ pub const KEYS: &[KeyDoc] = &[
         "true or false",
         "Write a checkpoint when the run ends, so that it can be extended (raise \
          tensile.final_strain and pass --restart latest).",
+    ),
+    // [units]
+    key(
+        "units.length",
+        Float,
+        None,
+        "finite, > 0",
+        "One model length unit in metres [m per model length].",
+    ),
+    key(
+        "units.time",
+        Float,
+        None,
+        "finite, > 0",
+        "One model time unit in seconds [s per model time]; angular frequencies convert as \
+         omega [rad/s] = omega_model / time.",
+    ),
+    key(
+        "units.stress",
+        Float,
+        None,
+        "finite, > 0",
+        "One model stress unit in pascals [Pa per model stress] (a coupled film: the micro \
+         unit over coupling.alpha; see README \"Physical units\").",
     ),
 ];
 

@@ -390,6 +390,29 @@ impl Case {
         self.validate_macro()?;
         self.validate_checkpoint()?;
         self.validate_micro_boxes()?;
+        self.validate_units()?;
+        Ok(())
+    }
+
+    /// [units]: each given unit finite and > 0 (SI per model unit).
+    fn validate_units(&self) -> Result<()> {
+        let Some(u) = &self.units else {
+            return Ok(());
+        };
+        for (key, v) in [
+            ("units.length", u.length),
+            ("units.time", u.time),
+            ("units.stress", u.stress),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(Error::case(
+                        key,
+                        format!("must be finite and > 0 (SI units per model unit), got {v}"),
+                    ));
+                }
+            }
+        }
         Ok(())
     }
 

@@ -227,6 +227,14 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
     Ok(())
 }
 
+/// `summary.json` gains `units` (the given [units] values: SI per model unit) when the case
+/// has [units]; without it the summary is as before.
+fn add_units(case: &Case, summary: &mut serde_json::Value) {
+    if case.units.is_some() {
+        summary["units"] = case.units().to_json();
+    }
+}
+
 /// `summary.json` for scenes whose figures are already collected in `fin`.
 fn write_scene_summary(
     case: &Case,
@@ -241,7 +249,7 @@ fn write_scene_summary(
         .as_f64()
         .unwrap_or(0.0);
     let cost = fin["cost_particle_steps"].as_f64().map(|c| c + micro);
-    let summary = json!({
+    let mut summary = json!({
         "scene": format!("{:?}", case.scene).to_lowercase(),
         "version": env!("CARGO_PKG_VERSION"),
         "dim": case.dim,
@@ -252,6 +260,7 @@ fn write_scene_summary(
         "particle_steps_per_second": cost.map(|c| c / wall),
         "final": fin,
     });
+    add_units(case, &mut summary);
     write_json(&opts.out_dir.join("summary.json"), &summary)?;
     log::info!("done in {wall:.1} s; outputs in {}", opts.out_dir.display());
     Ok(())
@@ -310,7 +319,7 @@ fn write_summary(
         fin["eta"] = json!(case.sdpd.eta);
         fin["viscosity_relative_error"] = json!((visc - case.sdpd.eta) / case.sdpd.eta);
     }
-    let summary = json!({
+    let mut summary = json!({
         "scene": format!("{:?}", case.scene).to_lowercase(),
         "version": env!("CARGO_PKG_VERSION"),
         "dim": case.dim,
@@ -326,6 +335,7 @@ fn write_summary(
         "final": fin,
         "replica_results": rs,
     });
+    add_units(case, &mut summary);
     let path = opts.out_dir.join("summary.json");
     write_json(&path, &summary)?;
     log::info!(

@@ -111,6 +111,8 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
     if particles {
         cols.extend(["kinetic_temperature", "momentum"]);
     }
+    let units = case.units();
+    cols.extend(super::periodic::physical_stress_columns(&units));
     let mut csv = Csv::create(&out.join(replica_file("stress", r)), &cols)?;
     let c0 = model.cost();
     let clock = std::time::Instant::now();
@@ -130,6 +132,8 @@ fn one<const D: usize>(case: &Case, r: usize, out: &Path) -> Result<ModelShear> 
         if let Some(snap) = particles.then(|| model.snapshot()).flatten() {
             row.extend(temperature_momentum(&snap.velocity, case.sdpd.mass));
         }
+        row.extend(units.time_s(t));
+        row.extend(units.stress_pa(m[(0, 1)]));
         csv.row(&row)?;
         if t - 0.5 * h >= case.time.t_average_from {
             sxy.push(m[(0, 1)]);

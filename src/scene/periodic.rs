@@ -125,6 +125,19 @@ fn stress_columns<const D: usize>() -> Vec<(&'static str, usize, usize)> {
     c
 }
 
+/// The physical columns `stress.csv` gains after the model ones (README "Physical units"):
+/// `time_s` with units.time, `sxy_pa` (the shear stress) with units.stress.
+pub fn physical_stress_columns(u: &crate::units::Units) -> Vec<&'static str> {
+    let mut c = Vec::new();
+    if u.time.is_some() {
+        c.push("time_s");
+    }
+    if u.stress.is_some() {
+        c.push("sxy_pa");
+    }
+    c
+}
+
 /// Progress log at most every `every` wall seconds.
 struct Progress {
     start: Instant,
@@ -179,9 +192,11 @@ pub fn run_replica<const D: usize>(
         ],
     )?;
     let cols = stress_columns::<D>();
+    let units = case.units();
     let mut stress_csv = if flow {
         let mut h = vec!["time"];
         h.extend(cols.iter().map(|c| c.0));
+        h.extend(physical_stress_columns(&units));
         Some(Csv::create(&out.join(replica_file("stress", replica)), &h)?)
     } else {
         None
@@ -240,6 +255,8 @@ pub fn run_replica<const D: usize>(
                 let m = row_mean.mean().total();
                 let mut row = vec![system.time];
                 row.extend(cols.iter().map(|&(_, a, b)| m[(a, b)]));
+                row.extend(units.time_s(system.time));
+                row.extend(units.stress_pa(m[(0, 1)]));
                 csv.row(&row)?;
                 if averaging {
                     row_visc.push(effective_viscosity(&m, system.gradient()));

@@ -2,7 +2,8 @@
 //! frequencies, every (frequency, realization) pair an independent task spread over the
 //! ranks. Each task starts from the same pristine realization (formed or loaded once per
 //! rank), so results do not depend on the rank layout. Writes `saos.csv`
-//! (`omega,g_storage,g_loss` plus uncertainties) and, when asked, an amplitude sweep.
+//! (`omega,g_storage,g_loss` plus uncertainties; with [units] last `omega_rad_s` and the
+//! moduli in Pa) and, when asked, an amplitude sweep.
 
 use crate::io::case::SaosSpec;
 use crate::io::output::Csv;
@@ -183,27 +184,43 @@ fn run_dim<const D: usize>(
         return Ok(None);
     };
     let (main, sweep) = all.split_at(omegas.len() * reps);
-    let mut csv = Csv::create(
-        &out.join("saos.csv"),
-        &[
-            "omega",
-            "g_storage",
-            "g_loss",
-            "g_storage_err",
-            "g_loss_err",
-            "realizations",
-        ],
-    )?;
+    let units = case.units();
+    let mut header = vec![
+        "omega",
+        "g_storage",
+        "g_loss",
+        "g_storage_err",
+        "g_loss_err",
+        "realizations",
+    ];
+    // Physical columns after the model ones (README "Physical units").
+    if units.time.is_some() {
+        header.push("omega_rad_s");
+    }
+    if units.stress.is_some() {
+        header.extend([
+            "g_storage_pa",
+            "g_loss_pa",
+            "g_storage_err_pa",
+            "g_loss_err_pa",
+        ]);
+    }
+    let mut csv = Csv::create(&out.join("saos.csv"), &header)?;
     let points: Vec<Point> = main.chunks(reps).map(combine).collect();
     for p in &points {
-        csv.row(&[
+        let mut row = vec![
             p.omega,
             p.g_storage,
             p.g_loss,
             p.g_storage_err,
             p.g_loss_err,
             reps as f64,
-        ])?;
+        ];
+        row.extend(units.omega_rad_s(p.omega));
+        for g in [p.g_storage, p.g_loss, p.g_storage_err, p.g_loss_err] {
+            row.extend(units.stress_pa(g));
+        }
+        csv.row(&row)?;
     }
     csv.flush()?;
     let mut fin = serde_json::json!({

@@ -1,7 +1,8 @@
 //! Scene `tensile`: the Newtonian (or constant-polymer-viscosity) film of
 //! [`crate::continuum::tensile`] pulled between two walls. Writes `tensile.csv` with exactly
 //! the contract columns `time,strain,stress,width_ratio,broken_bond_fraction` (+ `stress_mean`,
-//! the stress averaged over each sample interval), the
+//! the stress averaged over each sample interval; with [units] last `time_s`, `stress_pa`,
+//! `stress_mean_pa`), the
 //! diagnostics `tensile-diagnostics.csv` (area, middle-slice stretch, planar-extension
 //! estimate, closest pair, density range), field snapshots at the requested strains
 //! (`output.fields`: `fields-NNNN.h5` with the ParaView index `fields.xdmf`, see
@@ -30,6 +31,7 @@ use crate::io::output::{write_vtk_points, Csv, VtkField};
 use crate::io::Case;
 use crate::parallel::World;
 use crate::sdpd::kernel::Kernel;
+use crate::units::Units;
 use crate::{Error, Result};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -140,6 +142,7 @@ pub fn plan_lines(case: &Case) -> Result<Vec<(String, String)>> {
             format!("{:.0}", t_end / (p.safety * dt)),
         ),
     ];
+    lines.extend(physical_plan_lines(&case.units(), &p, t_end));
     if case.is_coupled() {
         let h = p.h_factor * p.width / p.nx as f64;
         let rate = p.pull_speed / p.length;
@@ -153,6 +156,36 @@ pub fn plan_lines(case: &Case) -> Result<Vec<(String, String)>> {
         )?);
     }
     Ok(lines)
+}
+
+/// The film in physical units for `--check` (each line only when its units are given):
+/// d0 and L0 in mm, the pull speed in mm/s, the nominal strain rate V/L0 in 1/s, the time
+/// to the final strain in s, and what one model stress unit is in Pa.
+fn physical_plan_lines(u: &Units, p: &TensileParams, t_end: f64) -> Vec<(String, String)> {
+    let mm = |x: f64| u.length_m(x).map(|m| 1e3 * m);
+    let mut lines = Vec::new();
+    if let (Some(d0), Some(l0)) = (mm(p.width), mm(p.length)) {
+        lines.push(("film d0, L0 [mm]".into(), format!("{d0:.6}, {l0:.6}")));
+    }
+    if let Some(v) = u.velocity_m_s(p.pull_speed) {
+        lines.push(("pull speed V [mm/s]".into(), format!("{:.6}", 1e3 * v)));
+    }
+    if let Some(rate) = u.rate_per_s(p.pull_speed / p.length) {
+        lines.push((
+            "nominal strain rate V/L0 [1/s]".into(),
+            format!("{rate:.6e}"),
+        ));
+    }
+    if let Some(t) = u.time_s(t_end) {
+        lines.push((
+            format!("time to strain {} [s]", p.final_strain),
+            format!("{t:.6e}"),
+        ));
+    }
+    if let Some(pa) = u.stress_pa(1.0) {
+        lines.push(("stress unit [Pa]".into(), format!("{pa:.6e}")));
+    }
+    lines
 }
 
 /// Run the film decomposed in slabs over the macro ranks (`run.macro_ranks`, default all
@@ -284,8 +317,23 @@ impl SceneState {
 
 /// The tables rank 0 writes.
 struct Files {
+    /// The physical units of the columns after the model ones.
+    units: Units,
     csv: Csv,
     diag: Csv,
+}
+
+/// The physical columns `tensile.csv` gains after the model ones (README "Physical
+/// units"): `time_s` with units.time, `stress_pa,stress_mean_pa` with units.stress.
+fn physical_columns(u: &Units) -> Vec<&'static str> {
+    let mut c = Vec::new();
+    if u.time.is_some() {
+        c.push("time_s");
+    }
+    if u.stress.is_some() {
+        c.extend(["stress_pa", "stress_mean_pa"]);
+    }
+    c
 }
 
 struct Writer<'a> {
@@ -301,14 +349,19 @@ struct Writer<'a> {
 
 impl Files {
     fn row(&mut self, s: &Sample) -> Result<()> {
-        self.csv.row(&[
+        let u = &self.units;
+        let mut row = vec![
             s.time,
             s.strain,
             s.stress,
             s.width_ratio,
             s.broken_bond_fraction,
             s.stress_mean,
-        ])?;
+        ];
+        row.extend(u.time_s(s.time));
+        row.extend(u.stress_pa(s.stress));
+        row.extend(u.stress_pa(s.stress_mean));
+        self.csv.row(&row)?;
         self.diag.row(&[
             s.time,
             s.strain,
@@ -537,19 +590,20 @@ fn one(
         }
         None => (None, Vec::new(), None),
     };
+    let units = case.units();
     let files = if writes {
+        let mut header = vec![
+            "time",
+            "strain",
+            "stress",
+            "width_ratio",
+            "broken_bond_fraction",
+            "stress_mean",
+        ];
+        header.extend(physical_columns(&units));
         Some(Files {
-            csv: Csv::create(
-                &out.join("tensile.csv"),
-                &[
-                    "time",
-                    "strain",
-                    "stress",
-                    "width_ratio",
-                    "broken_bond_fraction",
-                    "stress_mean",
-                ],
-            )?,
+            units,
+            csv: Csv::create(&out.join("tensile.csv"), &header)?,
             diag: Csv::create(
                 &out.join("tensile-diagnostics.csv"),
                 &[
@@ -634,7 +688,9 @@ fn one(
         res.steps,
         res.steps as f64 / res.stepping_seconds
     );
-    Ok(json!({
+    let curve = crate::continuum::curve::CurveFigures::of(&points);
+    let physical = physical_figures(&units, &res.samples, curve.as_ref(), last.as_ref());
+    let mut v = json!({
         "steps": res.steps,
         "particles": res.particles,
         "dt_range": res.dt_range,
@@ -649,12 +705,40 @@ fn one(
         "resolution_limited_from_strain": res.resolution_limited_from,
         "density_range": res.density_range,
         "max_gradient_fallbacks": res.max_gradient_fallbacks,
-        "curve": crate::continuum::curve::CurveFigures::of(&points),
+        "curve": curve,
         "snapshots": w.snapshots,
         "checkpoints": w.checkpoints.summary(),
         "cost_particle_steps": res.steps as f64 * particles,
         "stepping_seconds": res.stepping_seconds,
         "macro_steps_per_second": res.steps as f64 / res.stepping_seconds,
         "particle_steps_per_second": res.steps as f64 * particles / res.stepping_seconds,
+    });
+    if let Some(physical) = physical {
+        v["physical"] = physical;
+    }
+    Ok(v)
+}
+
+/// The figures of `summary.json` in SI units (`final.physical`; `None` without [units]):
+/// the peak of the curve figures in Pa and the time of the sample it was read at in s, the
+/// final stress and time, each only when its unit is given.
+fn physical_figures(
+    u: &Units,
+    samples: &[Sample],
+    curve: Option<&crate::continuum::curve::CurveFigures>,
+    last: Option<&Sample>,
+) -> Option<serde_json::Value> {
+    if u.is_empty() {
+        return None;
+    }
+    // The curve figures are read off the samples' own strains, so the peak is one of them.
+    let at_peak = curve.and_then(|c| samples.iter().find(|s| s.strain == c.strain_at_peak));
+    Some(json!({
+        "peak_stress_pa": curve.and_then(|c| u.stress_pa(c.peak_stress)),
+        "strain_at_peak": curve.map(|c| c.strain_at_peak),
+        "time_at_peak_s": at_peak.and_then(|s| u.time_s(s.time)),
+        "final_stress_pa": last.and_then(|s| u.stress_pa(s.stress)),
+        "final_stress_mean_pa": last.and_then(|s| u.stress_pa(s.stress_mean)),
+        "final_time_s": last.and_then(|s| u.time_s(s.time)),
     }))
 }
