@@ -82,7 +82,7 @@ pub struct Case {
 
 /// What one model unit is in SI units; each key is optional, and a physical column is
 /// written only when the units it needs are given.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UnitsSpec {
     /// One model length unit in metres [m per model length].

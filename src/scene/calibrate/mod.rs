@@ -1267,26 +1267,59 @@ pub struct Refit {
 /// with the mappings and sweep of `c`: the scene's fit and warnings without simulating
 /// again (no jackknife: the file holds the means only).
 pub fn refit(csv: &Path, c: &crate::io::case::CalibrateSpec, measured: &Measured) -> Result<Refit> {
-    let text = std::fs::read_to_string(csv).map_err(|e| Error::Io(format!("cannot read `{}`: {e}", csv.display())))?;
+    let text = std::fs::read_to_string(csv)
+        .map_err(|e| Error::Io(format!("cannot read `{}`: {e}", csv.display())))?;
     let mut sweep: Vec<SweepPoint> = Vec::new();
     for (n, line) in text.lines().enumerate().skip(1) {
-        let v: Vec<f64> = line.split(',').map(|x| x.trim().parse().unwrap_or(f64::NAN)).collect();
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|x| x.trim().parse().unwrap_or(f64::NAN))
+            .collect();
         if v.len() < 8 || v.iter().any(|x| !x.is_finite()) {
-            return Err(Error::Io(format!("`{}` line {}: not a calibration.csv row", csv.display(), n + 1)));
+            return Err(Error::Io(format!(
+                "`{}` line {}: not a calibration.csv row",
+                csv.display(),
+                n + 1
+            )));
         }
-        let params = Params { k_s: v[0], c_d: v[1] as usize, phi_gel: v[7] };
-        let point = Point { omega: v[2], g_storage: v[3], g_loss: v[4], g_storage_err: v[5], g_loss_err: v[6] };
+        let params = Params {
+            k_s: v[0],
+            c_d: v[1] as usize,
+            phi_gel: v[7],
+        };
+        let point = Point {
+            omega: v[2],
+            g_storage: v[3],
+            g_loss: v[4],
+            g_storage_err: v[5],
+            g_loss_err: v[6],
+        };
         match sweep.last_mut() {
             Some(p) if p.params == params => p.points.push(point),
-            _ => sweep.push(SweepPoint { params, points: vec![point], mean_bonds_per_gel: 0.0, largest_cluster_fraction: 0.0 }),
+            _ => sweep.push(SweepPoint {
+                params,
+                points: vec![point],
+                mean_bonds_per_gel: 0.0,
+                largest_cluster_fraction: 0.0,
+            }),
         }
     }
     if sweep.is_empty() {
-        return Err(Error::Io(format!("`{}` has no sweep points", csv.display())));
+        return Err(Error::Io(format!(
+            "`{}` has no sweep points",
+            csv.display()
+        )));
     }
     let families = families(&sweep);
     let (solutions, chosen) = fit_sweep(&families, &measured.curve(), fixed(c))?;
-    let sol = solutions[chosen].as_ref().expect("the chosen family has a fit");
+    let sol = solutions[chosen]
+        .as_ref()
+        .expect("the chosen family has a fit");
     let warnings = warnings(c, measured, &families, sol, &families[chosen], None);
-    Ok(Refit { families, solutions, chosen, warnings })
+    Ok(Refit {
+        families,
+        solutions,
+        chosen,
+        warnings,
+    })
 }

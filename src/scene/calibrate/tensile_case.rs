@@ -87,6 +87,19 @@ fn set(doc: &mut toml_edit::DocumentMut, table: &[&str], key: &str, value: toml_
     t.insert(key, value);
 }
 
+/// Write `header` and the document to `out` and load it back.
+fn write_and_load(out: &Path, header: &str, doc: &toml_edit::DocumentMut) -> Result<Case> {
+    std::fs::write(out, format!("{header}{doc}"))
+        .map_err(|e| Error::Io(format!("cannot write `{}`: {e}", out.display())))?;
+    let (written, _) = crate::io::load_case(out, &[]).map_err(|e| {
+        Error::Io(format!(
+            "the calibrated case `{}` does not load: {e}",
+            out.display()
+        ))
+    })?;
+    Ok(written)
+}
+
 /// The expected case after the calibration: `original` with the calibrated values.
 fn expected(original: &Case, c: &Calibrated) -> Case {
     let mut e = original.clone();
@@ -102,8 +115,9 @@ fn expected(original: &Case, c: &Calibrated) -> Case {
     e
 }
 
-/// Write `out` = the tensile case at `src` with micro.network k_s, c_d and phi_gel, and
-/// coupling.eta_p_micro (when the case sets alpha through beta) replaced; its leading
+/// Write `out` = the tensile case at `src` with micro.network k_s, c_d and phi_gel,
+/// coupling.eta_p_micro (when the case sets alpha through beta) and units.time,
+/// units.stress (the macro unit: the micro one over alpha; units.length kept) replaced; its leading
 /// comment block replaced by `header`, its other comments and keys kept; a `load` of saved
 /// realizations (formed with other parameters) removed. Returns the written case, checked
 /// to load and to differ from the original in exactly those keys.
@@ -150,19 +164,24 @@ pub fn write_calibrated_tensile(
             toml_edit::value(eta),
         );
     }
-    let body = doc.to_string();
-    std::fs::write(out, format!("{header}{body}"))
-        .map_err(|e| Error::Io(format!("cannot write `{}`: {e}", out.display())))?;
-    let (written, _) = crate::io::load_case(out, &[]).map_err(|e| {
-        Error::Io(format!(
-            "the calibrated case `{}` does not load: {e}",
-            out.display()
-        ))
-    })?;
-    if written != expected(&original, c) {
+    let written = write_and_load(out, header, &doc)?;
+    // One macro stress unit is the micro one over alpha (pi_macro = alpha tau_m <pi'>, and a
+    // linear micro modulus G' acts as alpha G' at the same frequency).
+    let mut expect = expected(&original, c);
+    if let (Some(time), Some(g)) = (c.time_unit, c.g_scale) {
+        let alpha = written.coupling_scaling()?.alpha;
+        let stress = 1.0 / (alpha * g);
+        set(&mut doc, &["units"], "time", toml_edit::value(time));
+        set(&mut doc, &["units"], "stress", toml_edit::value(stress));
+        let u = expect.units.get_or_insert_with(Default::default);
+        u.time = Some(time);
+        u.stress = Some(stress);
+    }
+    let written = write_and_load(out, header, &doc)?;
+    if written != expect {
         return Err(Error::Io(format!(
             "the calibrated case `{}` differs from `{}` in more than micro.network k_s, c_d, \
-             phi_gel and coupling.eta_p_micro",
+             phi_gel, coupling.eta_p_micro and units.time, units.stress",
             out.display(),
             src.display()
         )));
