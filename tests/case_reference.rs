@@ -117,6 +117,7 @@ fn full_case() -> Case {
             k_s: vec![25.0, 50.0],
             c_d: vec![2, 3],
             phi_gel: None,
+            eta: None,
             g_scale: Some(0.5),
             omega_scale: Some(0.1),
             tensile_case: Some("tensile.toml".to_string()),

@@ -307,6 +307,11 @@ pub struct CalibrateSpec {
     /// uncertainty (absent: micro.network.phi_gel alone).
     #[serde(default)]
     pub phi_gel: Option<Vec<f64>>,
+    /// Viscosities of the micro SDPD medium of the sweep [micro viscosity] (they replace
+    /// sdpd.eta; absent: sdpd.eta alone). The medium changes the shape of G''/G', not only
+    /// its time scale (docs/loss-tangent.md).
+    #[serde(default)]
+    pub eta: Option<Vec<f64>>,
     /// Model stress per measured stress unit: G_model = g_scale x G_measured (absent:
     /// fitted).
     #[serde(default)]

@@ -835,6 +835,15 @@ pub const KEYS: &[KeyDoc] = &[
          uncertainty (absent: micro.network.phi_gel alone).",
     ),
     key(
+        "calibrate.eta",
+        FloatArray,
+        None,
+        "non-empty, each > 0, each once",
+        "Viscosities of the micro SDPD medium of the sweep [micro viscosity] (they replace \
+         sdpd.eta; absent: sdpd.eta alone). The medium changes the shape of G''/G', not only \
+         its time scale (docs/loss-tangent.md).",
+    ),
+    key(
         "calibrate.g_scale",
         Float,
         None,

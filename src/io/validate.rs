@@ -1260,6 +1260,22 @@ impl Case {
                 }
             }
         }
+        if let Some(etas) = &c.eta {
+            if etas.is_empty() {
+                return Err(Error::case(
+                    "calibrate.eta",
+                    "is empty: list the medium viscosities to sweep, or leave it out to keep \
+                     sdpd.eta",
+                ));
+            }
+            for (i, &e) in etas.iter().enumerate() {
+                let key = format!("calibrate.eta[{i}]");
+                positive(&key, e)?;
+                if etas[..i].contains(&e) {
+                    return Err(Error::case(key, format!("{e} is listed twice")));
+                }
+            }
+        }
         crate::scene::calibrate::check_measured(self)?;
         if let Some(t) = &c.tensile_case {
             crate::scene::calibrate::load_tensile_case(std::path::Path::new(t))?;

@@ -37,6 +37,8 @@ pub struct Family {
     pub c_d: usize,
     /// Gel volume fraction of the family.
     pub phi_gel: f64,
+    /// Micro medium viscosity of the family.
+    pub eta: f64,
     /// ln K_s of the grid, increasing (at least 2 points).
     pub ln_k: Vec<f64>,
     /// ln omega of the SAOS frequencies, increasing (at least 2).
@@ -389,6 +391,7 @@ mod tests {
         Family {
             c_d: 3,
             phi_gel: 0.7,
+            eta: 0.5,
             ln_gs: grid(&|m| m.0),
             ln_gl: grid(&|m| m.1),
             ln_k,

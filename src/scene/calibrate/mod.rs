@@ -109,6 +109,8 @@ pub struct Params {
     pub c_d: usize,
     /// Gel volume fraction.
     pub phi_gel: f64,
+    /// Viscosity of the micro SDPD medium (sdpd.eta) [micro viscosity].
+    pub eta: f64,
 }
 
 /// One sweep point: its parameters and its mean moduli over the frequencies.
@@ -133,6 +135,7 @@ pub fn point_case(case: &Case, p: Params) -> Case {
         n.c_d = p.c_d;
         n.phi_gel = p.phi_gel;
     }
+    c.sdpd.eta = p.eta;
     c
 }
 
@@ -145,18 +148,26 @@ fn case_phi_gel(case: &Case) -> f64 {
         .unwrap_or_default()
 }
 
-/// The sweep points (phi_gel outer, K_s, c_d inner).
+/// The sweep points (eta outer, then phi_gel, K_s, c_d inner).
 fn sweep(case: &Case) -> Result<Vec<Params>> {
     let c = spec(case)?;
     let phis = c
         .phi_gel
         .clone()
         .unwrap_or_else(|| vec![case_phi_gel(case)]);
+    let etas = c.eta.clone().unwrap_or_else(|| vec![case.sdpd.eta]);
     let mut out = Vec::new();
-    for &phi_gel in &phis {
-        for &k_s in &c.k_s {
-            for &c_d in &c.c_d {
-                out.push(Params { k_s, c_d, phi_gel });
+    for &eta in &etas {
+        for &phi_gel in &phis {
+            for &k_s in &c.k_s {
+                for &c_d in &c.c_d {
+                    out.push(Params {
+                        k_s,
+                        c_d,
+                        phi_gel,
+                        eta,
+                    });
+                }
             }
         }
     }
@@ -272,9 +283,14 @@ fn run_tasks<const D: usize>(
             s.cycles,
             s.spans_per_cycle,
         )?;
-        let Params { k_s, c_d, phi_gel } = pairs[pair];
+        let Params {
+            k_s,
+            c_d,
+            phi_gel,
+            eta,
+        } = pairs[pair];
         log::debug!(
-            "K_s {k_s}, c_d {c_d}, phi_gel {phi_gel}, omega {omega:.4e}, realization \
+            "K_s {k_s}, c_d {c_d}, phi_gel {phi_gel}, eta {eta}, omega {omega:.4e}, realization \
              {replica}: G' = {:.5e} +- {:.1e}, G'' = {:.5e} +- {:.1e}",
             p.g_storage,
             p.g_storage_err,
@@ -356,18 +372,18 @@ fn families(sweep: &[SweepPoint]) -> Vec<Family> {
     let mut order: Vec<usize> = (0..omegas.len()).collect();
     order.sort_by(|&a, &b| omegas[a].total_cmp(&omegas[b]));
     let k_top = argmax(&omegas);
-    let mut keys: Vec<(usize, f64)> = Vec::new();
+    let mut keys: Vec<(usize, f64, f64)> = Vec::new();
     for p in sweep {
-        let k = (p.params.c_d, p.params.phi_gel);
+        let k = (p.params.c_d, p.params.phi_gel, p.params.eta);
         if !keys.contains(&k) {
             keys.push(k);
         }
     }
     keys.iter()
-        .map(|&(c_d, phi_gel)| {
+        .map(|&(c_d, phi_gel, eta)| {
             let mut pts: Vec<&SweepPoint> = sweep
                 .iter()
-                .filter(|p| (p.params.c_d, p.params.phi_gel) == (c_d, phi_gel))
+                .filter(|p| (p.params.c_d, p.params.phi_gel, p.params.eta) == (c_d, phi_gel, eta))
                 .collect();
             pts.sort_by(|a, b| a.params.k_s.total_cmp(&b.params.k_s));
             let logs = |p: &SweepPoint, f: &dyn Fn(&Point) -> f64| -> Vec<f64> {
@@ -380,6 +396,7 @@ fn families(sweep: &[SweepPoint]) -> Vec<Family> {
             Family {
                 c_d,
                 phi_gel,
+                eta,
                 ln_k: pts.iter().map(|p| p.params.k_s.ln()).collect(),
                 ln_w: order.iter().map(|&k| omegas[k].ln()).collect(),
                 ln_gs: pts.iter().map(|p| logs(p, &|q| q.g_storage)).collect(),
@@ -566,16 +583,25 @@ fn warnings(
             }
         ));
     }
-    if let Some(phis) = c.phi_gel.as_ref().filter(|p| p.len() > 1) {
-        let (pmin, pmax) = phis
-            .iter()
-            .fold((f64::MAX, f64::MIN), |a, &p| (a.0.min(p), a.1.max(p)));
-        if chosen.phi_gel == pmin || chosen.phi_gel == pmax {
-            w.push(format!(
-                "the best phi_gel = {} is at an end of calibrate.phi_gel {phis:?}: widen it \
-                 within the measured gel content's uncertainty",
-                chosen.phi_gel
-            ));
+    for (key, list, v, hint) in [
+        (
+            "phi_gel",
+            &c.phi_gel,
+            chosen.phi_gel,
+            "within the measured gel content's uncertainty",
+        ),
+        ("eta", &c.eta, chosen.eta, "(the micro medium's viscosity)"),
+    ] {
+        if let Some(l) = list.as_ref().filter(|l| l.len() > 1) {
+            let (lo, hi) = l
+                .iter()
+                .fold((f64::MAX, f64::MIN), |a, &p| (a.0.min(p), a.1.max(p)));
+            if v == lo || v == hi {
+                w.push(format!(
+                    "the best {key} = {v} is at an end of calibrate.{key} {l:?}: widen the \
+                     sweep {hint}"
+                ));
+            }
         }
     }
     if sol.omega_scale_at_window_edge {
@@ -755,6 +781,10 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
         ("scene".into(), "calibrate".into()),
         ("dimension".into(), D.to_string()),
         ("phi_gel of the sweep".into(), format!("{phis:?}")),
+        (
+            "sdpd.eta of the sweep".into(),
+            format!("{:?}", c.eta.clone().unwrap_or_else(|| vec![case.sdpd.eta])),
+        ),
         ("K_s of the sweep".into(), format!("{:?}", c.k_s)),
         ("c_d of the sweep".into(), format!("{:?}", c.c_d)),
         (
@@ -774,13 +804,15 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
     let mut n = 0;
     let mut total = 0.0;
     let cycles = (s.cycles + s.transient_cycles) as f64;
-    for &k in &c.k_s {
+    let etas = c.eta.clone().unwrap_or_else(|| vec![case.sdpd.eta]);
+    for (&k, &eta) in c.k_s.iter().flat_map(|k| etas.iter().map(move |e| (k, e))) {
         let pc = point_case(
             case,
             Params {
                 k_s: k,
                 c_d: c.c_d[0],
                 phi_gel: phis[0],
+                eta,
             },
         );
         let setup = crate::scene::setup::build::<D>(&pc, 0)?;
@@ -796,7 +828,7 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
             .sum();
         let form_steps = (net.equilibration_time / dt).ceil() + (net.formation_time / dt).ceil();
         lines.push((
-            format!("K_s {k}: dt"),
+            format!("K_s {k}, eta {eta}: dt"),
             format!(
                 "{dt:.4e} ({which} limit {limit:.4e}); {saos_steps:.0} SAOS + <= \
                  {form_steps:.0} formation steps per realization"
@@ -884,6 +916,7 @@ impl Analysis {
             k_s: s.best.ln_k.exp(),
             c_d: f.c_d,
             phi_gel: f.phi_gel,
+            eta: f.eta,
         }
     }
 
@@ -999,6 +1032,7 @@ fn write_sweep(out: &Path, sweep: &[SweepPoint]) -> Result<()> {
             "g_storage_err",
             "g_loss_err",
             "phi_gel",
+            "eta",
         ],
     )?;
     for p in sweep {
@@ -1012,6 +1046,7 @@ fn write_sweep(out: &Path, sweep: &[SweepPoint]) -> Result<()> {
                 q.g_storage_err,
                 q.g_loss_err,
                 p.params.phi_gel,
+                p.params.eta,
             ])?;
         }
     }
@@ -1072,10 +1107,11 @@ fn point_report(
 /// The JSON of one family's solution.
 fn family_json(f: &Family, s: &Option<Solution>) -> serde_json::Value {
     match s {
-        None => json!({"c_d": f.c_d, "phi_gel": f.phi_gel, "fit": null}),
+        None => json!({"c_d": f.c_d, "phi_gel": f.phi_gel, "eta": f.eta, "fit": null}),
         Some(s) => json!({
             "c_d": f.c_d,
             "phi_gel": f.phi_gel,
+            "eta": f.eta,
             "k_s": s.best.ln_k.exp(),
             "omega_scale": s.best.ln_omega_scale.exp(),
             "g_scale": s.best.ln_g_scale.exp(),
@@ -1141,7 +1177,7 @@ fn report(
                       G'' of ln G_model(s_omega omega) - ln(s_G G_measured)",
         "max_error": MAX_ERROR,
         "chosen": {
-            "k_s": p.k_s, "c_d": p.c_d, "phi_gel": p.phi_gel,
+            "k_s": p.k_s, "c_d": p.c_d, "phi_gel": p.phi_gel, "eta": p.eta,
             "omega_scale": so, "g_scale": sg,
             "omega_scale_given": c.omega_scale.is_some(), "g_scale_given": c.g_scale.is_some(),
             "error": m.error, "score": m.error,
@@ -1183,6 +1219,7 @@ fn report(
         "k_s": p.k_s,
         "c_d": p.c_d,
         "phi_gel": p.phi_gel,
+        "eta": p.eta,
         "omega_scale": so,
         "g_scale": sg,
         "error": m.error,
@@ -1241,6 +1278,7 @@ fn write_tensile(
         k_s: p.k_s,
         c_d: p.c_d,
         phi_gel: p.phi_gel,
+        eta: p.eta,
         eta_p_micro: eta_p.map(|e| e.0),
         time_unit: Some(so),
         g_scale: Some(sg),
@@ -1275,7 +1313,7 @@ pub fn refit(csv: &Path, c: &crate::io::case::CalibrateSpec, measured: &Measured
             .split(',')
             .map(|x| x.trim().parse().unwrap_or(f64::NAN))
             .collect();
-        if v.len() < 8 || v.iter().any(|x| !x.is_finite()) {
+        if v.len() < 9 || v.iter().any(|x| !x.is_finite()) {
             return Err(Error::Io(format!(
                 "`{}` line {}: not a calibration.csv row",
                 csv.display(),
@@ -1286,6 +1324,7 @@ pub fn refit(csv: &Path, c: &crate::io::case::CalibrateSpec, measured: &Measured
             k_s: v[0],
             c_d: v[1] as usize,
             phi_gel: v[7],
+            eta: v[8],
         };
         let point = Point {
             omega: v[2],

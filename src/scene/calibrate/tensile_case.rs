@@ -14,6 +14,9 @@ pub struct Calibrated {
     pub c_d: usize,
     /// Gel volume fraction.
     pub phi_gel: f64,
+    /// Viscosity of the micro SDPD medium (sdpd.eta, written when the case has a [macro]
+    /// medium of its own).
+    pub eta: f64,
     /// eta'_p of the calibrated network (scene `shear`) [micro viscosity].
     pub eta_p_micro: Option<f64>,
     /// Seconds (of the measured curve's time unit) per model time unit: s_omega.
@@ -109,6 +112,9 @@ fn expected(original: &Case, c: &Calibrated) -> Case {
         n.phi_gel = c.phi_gel;
         n.load = None;
     }
+    if e.macro_.is_some() {
+        e.sdpd.eta = c.eta;
+    }
     if let (Some(eta), Some(cp)) = (c.eta_p_micro, e.coupling.as_mut()) {
         cp.eta_p_micro = Some(eta);
     }
@@ -146,6 +152,19 @@ pub fn write_calibrated_tensile(
             "{}: micro.network.load removed from the calibrated case (its saved realizations \
              were formed with other parameters); the tensile run forms its own",
             src.display()
+        );
+    }
+    if original.macro_.is_some() {
+        if original.sdpd.eta != c.eta {
+            set(&mut doc, &["sdpd"], "eta", toml_edit::value(c.eta));
+        }
+    } else if original.sdpd.eta != c.eta {
+        log::warn!(
+            "{}: the calibrated micro medium has sdpd.eta = {}, but the case has no [macro] \
+             table, so its [sdpd] is the macro medium as well: sdpd.eta left at {}",
+            src.display(),
+            c.eta,
+            original.sdpd.eta
         );
     }
     let through_beta = original
