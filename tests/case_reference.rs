@@ -119,6 +119,7 @@ fn full_case() -> Case {
             phi_gel: None,
             eta: None,
             g_scale: Some(0.5),
+            sweep_from: None,
             omega_scale: Some(0.1),
             tensile_case: Some("tensile.toml".to_string()),
         }),

@@ -320,6 +320,12 @@ pub struct CalibrateSpec {
     /// omega_measured (absent: fitted).
     #[serde(default)]
     pub omega_scale: Option<f64>,
+    /// A `calibration-realizations.csv` of an earlier calibration with the same sweep,
+    /// frequencies and realizations: its results are fitted instead of simulating the sweep
+    /// again (e.g. against another measured curve); a relative path is taken from the case
+    /// file's directory.
+    #[serde(default)]
+    pub sweep_from: Option<String>,
     /// A tensile case written as `calibrated-tensile.toml` with the chosen micro.network
     /// k_s, c_d and phi_gel; a relative path is taken from the case file's directory.
     #[serde(default)]

@@ -41,6 +41,7 @@ pub fn load_case(path: &Path, sets: &[String]) -> Result<(Case, String)> {
 /// paths (`micro.network.load`, `--out`) are relative to the working directory.
 pub const CASE_RELATIVE_PATHS: &[&str] = &[
     "calibrate.measured",
+    "calibrate.sweep_from",
     "calibrate.tensile_case",
     "micro.maxwell.saos",
 ];

@@ -860,6 +860,16 @@ pub const KEYS: &[KeyDoc] = &[
          omega_measured (absent: fitted).",
     ),
     key(
+        "calibrate.sweep_from",
+        Str,
+        None,
+        "a calibration-realizations.csv whose rows are exactly this case's sweep",
+        "A `calibration-realizations.csv` of an earlier calibration with the same sweep, \
+         frequencies and realizations: its results are fitted instead of simulating the sweep \
+         again (e.g. against another measured curve); a relative path is taken from the case \
+         file's directory.",
+    ),
+    key(
         "calibrate.tensile_case",
         Str,
         None,

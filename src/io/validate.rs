@@ -1277,6 +1277,7 @@ impl Case {
             }
         }
         crate::scene::calibrate::check_measured(self)?;
+        crate::scene::calibrate::check_sweep_from(self)?;
         if let Some(t) = &c.tensile_case {
             crate::scene::calibrate::load_tensile_case(std::path::Path::new(t))?;
         }

@@ -42,6 +42,7 @@
 pub mod fit;
 pub mod measured;
 pub mod power_law;
+mod reuse;
 pub mod tensile_case;
 
 pub use measured::Measured;
@@ -716,6 +717,16 @@ fn share<T: Serialize + serde::de::DeserializeOwned>(
 // Plan and run.
 // ---------------------------------------------------------------------------------------
 
+/// Check a `calibrate.sweep_from` file against the case's sweep (validation).
+pub fn check_sweep_from(case: &Case) -> Result<()> {
+    let c = spec(case)?;
+    if let Some(p) = &c.sweep_from {
+        let omegas = frequencies(saos_spec(case)?)?;
+        reuse::read(Path::new(p), &sweep(case)?, &omegas, case.run.replicas)?;
+    }
+    Ok(())
+}
+
 /// The measured curve of the case, checked against the simulated window: at least 2
 /// measured points must fit inside it (under a given omega_scale, or under the best
 /// mapping when it is fitted). Errors name the key to change.
@@ -998,7 +1009,14 @@ fn run_dim<const D: usize>(
     let measured = check_measured(case)?;
     let curve = measured.curve();
     let pairs = sweep(case)?;
-    let tasks = run_tasks::<D>(case, world, &pairs, &omegas)?;
+    let reps = case.run.replicas;
+    let tasks = match &c.sweep_from {
+        // Validation has read and checked the file on every rank.
+        Some(p) => (world.rank() == 0)
+            .then(|| reuse::read(Path::new(p), &pairs, &omegas, reps))
+            .transpose()?,
+        None => run_tasks::<D>(case, world, &pairs, &omegas)?,
+    };
     let analysis = tasks
         .as_ref()
         .map(|t| analyse(case, t, &pairs, &omegas, &curve));
@@ -1137,6 +1155,7 @@ fn report(
     out: &Path,
 ) -> Result<serde_json::Value> {
     write_sweep(out, &a.sweep)?;
+    reuse::write(out, &sweep(case)?, tasks, omegas.len() * case.run.replicas)?;
     let p = a.params();
     let sol = a.best();
     let m = &sol.best;
