@@ -1054,7 +1054,43 @@ fn calibrate_frequencies_outside_the_measured_range() {
     let out = run_case(calibrate_case(), &["--set", "calibrate.omega_scale=100.0"]);
     assert_rejected(
         &out,
-        &["calibrate.omega_scale", "outside the measured range"],
+        &[
+            "calibrate.omega_scale",
+            "at most 1 of the 2 measured points",
+            "widen",
+        ],
+    );
+    // A window too narrow for two measured points, whatever the time mapping.
+    let text = with(
+        calibrate_case(),
+        "omegas = [1.0, 10.0]",
+        "omegas = [1.0, 2.0]",
+    );
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["saos.omega_max", "at most 1 of the 2 measured points"],
+    );
+}
+
+#[test]
+fn calibrate_bad_phi_gel_eta_and_sweep_from() {
+    let text = format!("{}phi_gel = [0.5, 1.5]\n", calibrate_case());
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["calibrate.phi_gel[1]", "(0, 1]", "1.5"],
+    );
+    let text = format!("{}eta = [1.0, 1.0]\n", calibrate_case());
+    assert_rejected(&run_case(&text, &[]), &["calibrate.eta[1]", "twice"]);
+    let text = format!("{}eta = [-1.0]\n", calibrate_case());
+    assert_rejected(&run_case(&text, &[]), &["calibrate.eta[0]", "> 0"]);
+    beside_cases("not-realizations.csv", "omega,g_storage,g_loss\n1,2,3\n");
+    let text = format!(
+        "{}sweep_from = \"not-realizations.csv\"\n",
+        calibrate_case()
+    );
+    assert_rejected(
+        &run_case(&text, &[]),
+        &["calibrate.sweep_from", "not a calibration-realizations.csv"],
     );
 }
 
