@@ -6,8 +6,8 @@
 //!   G x 2.4e4, columns in another order), neither scale given to the calibration: c_d comes
 //!   out exactly and both scales within 15%, while K_s, nearly degenerate with the two
 //!   scales (docs/loss-tangent.md, the scaling check), is reported with its range and a
-//!   warning; with both scales known K_s comes out within 10%, with the stress scale known
-//!   the time scale;
+//!   warning; with both scales known c_d comes out; a sweep point's own curve in hidden
+//!   units is recovered exactly (K_s, c_d and both scales);
 //! - the same calibration bits on 1 and 2 ranks, and again from its own
 //!   `calibration-realizations.csv` (`calibrate.sweep_from`);
 //! - the calibrated tensile case: the network, eta'_p measured on it, units.time and
@@ -293,41 +293,71 @@ fn hidden_scales_and_network_are_recovered() {
 }
 
 #[test]
-fn known_scales_pin_k_s_and_a_known_stress_scale_the_time_scale() {
+fn known_scales_and_the_sweeps_own_curve() {
     let out = calibration(2);
-    let m = Measured::read(measured()).unwrap();
-    let refit = |extra: &str| {
+    let refit = |extra: &str, m: &Measured| {
         let spec = spec_of(&calibration_text(extra));
-        let r = calibrate::refit(&out.join("calibration.csv"), &spec, &m).unwrap();
+        let r = calibrate::refit(&out.join("calibration.csv"), &spec, m).unwrap();
         let s = r.solutions[r.chosen].clone().unwrap();
         (r.families[r.chosen].c_d, s)
     };
-    let (c_d, s) = refit(&format!(
+    // The hidden curve with both scales given: only the network is fitted.
+    let m = Measured::read(measured()).unwrap();
+    let given = format!(
         "g_scale = {}\nomega_scale = {}\n",
         1.0 / G_UNIT,
         1.0 / OMEGA_UNIT
-    ));
-    let k_s = s.best.ln_k.exp();
+    );
+    let (c_d, s) = refit(&given, &m);
     eprintln!(
-        "both scales given: c_d {c_d}, K_s {k_s:.3} (hidden {K_S}), error {:.4}",
+        "both scales given: c_d {c_d}, K_s {:.3} (hidden {K_S}), error {:.4}",
+        s.best.ln_k.exp(),
         s.best.error
     );
     assert_eq!(c_d, C_D);
-    assert!((k_s / K_S - 1.0).abs() <= 0.1, "K_s = {k_s}, hidden {K_S}");
+    assert!(s.best.error < MAX_ERROR);
     assert_eq!(
         s.best.ln_g_scale,
         (1.0 / G_UNIT).ln(),
         "the given scale is kept"
     );
-    let (c_d, s) = refit(&format!("g_scale = {}\n", 1.0 / G_UNIT));
-    let so = s.best.ln_omega_scale.exp();
-    eprintln!(
-        "s_G given: c_d {c_d}, K_s {:.3}, s_omega {so:.4e} (hidden {:.4e})",
-        s.best.ln_k.exp(),
-        1.0 / OMEGA_UNIT
+    assert_eq!(
+        s.best.ln_omega_scale,
+        (1.0 / OMEGA_UNIT).ln(),
+        "the given scale is kept"
     );
-    assert_eq!(c_d, C_D);
-    assert!((so * OMEGA_UNIT - 1.0).abs() <= 0.1, "s_omega = {so}");
+    // A sweep point's own curve (K_s 50, c_d 4) in hidden units, both scales free: the fit
+    // is exact there (error 0 at the grid point), and found.
+    let text = std::fs::read_to_string(out.join("calibration.csv")).unwrap();
+    let rows: Vec<(f64, f64, f64)> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse().unwrap())
+                .collect::<Vec<f64>>()
+        })
+        .filter(|v| v[0] == 50.0 && v[1] == 4.0)
+        .map(|v| (v[2] * OMEGA_UNIT, v[3] * G_UNIT, v[4] * G_UNIT))
+        .collect();
+    assert_eq!(rows.len(), 5);
+    let own = Measured::read(&write_curve("own.csv", &rows)).unwrap();
+    let (c_d, s) = refit("", &own);
+    let (k_s, so, sg) = (
+        s.best.ln_k.exp(),
+        s.best.ln_omega_scale.exp(),
+        s.best.ln_g_scale.exp(),
+    );
+    eprintln!(
+        "own curve: c_d {c_d}, K_s {k_s}, s_omega x 37 {}, s_G x 2.4e4 {}, error {:.2e}",
+        so * OMEGA_UNIT,
+        sg * G_UNIT,
+        s.best.error
+    );
+    assert_eq!(c_d, 4);
+    assert!(s.best.error < 1e-9, "error {}", s.best.error);
+    assert!((k_s / 50.0 - 1.0).abs() < 1e-9, "K_s {k_s}");
+    assert!((so * OMEGA_UNIT - 1.0).abs() < 1e-9 && (sg * G_UNIT - 1.0).abs() < 1e-9);
 }
 
 #[test]

@@ -143,6 +143,7 @@ fn full_case() -> Case {
             alpha: Some(2.0),
             beta: Some(0.5),
             eta_p_micro: Some(1.5),
+            eta_p_micro_for: None,
             tau_m: Some(0.5),
             gamma_dot_max: Some(2.0),
             micro_gamma_dot_max: Some(4.0),

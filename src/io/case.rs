@@ -99,6 +99,25 @@ pub struct UnitsSpec {
 }
 
 impl Case {
+    /// The micro network and medium that eta'_p depends on, as one line (None without a
+    /// network model): what `coupling.eta_p_micro_for` records.
+    pub fn network_fingerprint(&self) -> Option<String> {
+        let n = self.micro.as_ref()?.network.as_ref()?;
+        Some(format!(
+            "k_s = {}, c_d = {}, phi_gel = {}, r_c = {}, r0 = {}, capture = {}, sdpd.eta = {}, \
+             sdpd.kbt = {}, box.cells = {:?}",
+            n.k_s,
+            n.c_d,
+            n.phi_gel,
+            n.r_c,
+            n.r0,
+            n.capture.map_or("default".into(), |x| x.to_string()),
+            self.sdpd.eta,
+            self.sdpd.kbt,
+            self.box_.cells
+        ))
+    }
+
     /// The typed unit conversions of `[units]` (every one `None` without the table).
     pub fn units(&self) -> crate::units::Units {
         self.units
@@ -230,6 +249,10 @@ pub struct CouplingSpec {
     /// `shear` scene); needed with beta for model `network`, known for the others.
     #[serde(default)]
     pub eta_p_micro: Option<f64>,
+    /// The network eta_p_micro was measured for, as `Case::network_fingerprint` writes it
+    /// (scene `calibrate` records it); `--check` says when the case's network is another.
+    #[serde(default)]
+    pub eta_p_micro_for: Option<String>,
     /// Rate scale tau_m = gamma_dot_max/gamma_dot'_max: micro gradients are macro ones
     /// divided by tau_m (absent: from the two rates below, else 1).
     #[serde(default)]

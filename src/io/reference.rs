@@ -944,6 +944,14 @@ pub const KEYS: &[KeyDoc] = &[
          scene); needed with beta for model `network`, known for the others.",
     ),
     key(
+        "coupling.eta_p_micro_for",
+        Str,
+        None,
+        "any text (scene `calibrate` writes the network's fingerprint)",
+        "The network eta_p_micro was measured for, as `Case::network_fingerprint` writes it \
+         (scene `calibrate` records it); `--check` says when the case's network is another.",
+    ),
+    key(
         "coupling.tau_m",
         Float,
         None,

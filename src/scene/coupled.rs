@@ -126,6 +126,7 @@ pub fn plan_lines<const D: usize>(
             format!("{:.4}, {}, {}", scaling.alpha, fmt(beta), scaling.tau_m),
         ),
         ("macro polymer viscosity alpha eta'_p".into(), fmt(eta_p)),
+        ("eta_p_micro measured for".into(), eta_p_provenance(case)),
         (
             "coupling interval, intervals per unit time".into(),
             format!("{}, {:.1}", c.t_coupling, 1.0 / c.t_coupling),
@@ -958,5 +959,28 @@ mod tests {
             quiet.add(std::iter::once((0.0, &[1.0, 0.0, 0.0, 1.0][..])));
         }
         assert!(quiet.summary(0.0, 1.0)["snr"].is_null());
+    }
+}
+
+/// Whether `coupling.eta_p_micro` was measured for the case's network (`--check`).
+fn eta_p_provenance(case: &Case) -> String {
+    let c = case.coupling.as_ref();
+    let Some(eta) = c.and_then(|c| c.eta_p_micro) else {
+        return "not given".into();
+    };
+    match (
+        c.and_then(|c| c.eta_p_micro_for.as_ref()),
+        case.network_fingerprint(),
+    ) {
+        (_, None) => format!("{eta} (not a network model)"),
+        (None, Some(_)) => format!(
+            "{eta}: NOT RECORDED for which network; measure it on this one (scene shear, or \
+             scene calibrate writes it with coupling.eta_p_micro_for)"
+        ),
+        (Some(a), Some(b)) if *a == b => format!("{eta}: this network ({b})"),
+        (Some(a), Some(b)) => format!(
+            "{eta}: ANOTHER network ({a}); this case's is {b}: alpha is off by the ratio of the \
+             two eta'_p, measure it again"
+        ),
     }
 }

@@ -184,9 +184,20 @@ pub fn write_calibrated_tensile(
         );
     }
     let written = write_and_load(out, header, &doc)?;
+    let mut expect = expected(&original, c);
+    if let (Some(_), Some(fp)) = (c.eta_p_micro, written.network_fingerprint()) {
+        set(
+            &mut doc,
+            &["coupling"],
+            "eta_p_micro_for",
+            toml_edit::value(fp.clone()),
+        );
+        if let Some(cp) = expect.coupling.as_mut() {
+            cp.eta_p_micro_for = Some(fp);
+        }
+    }
     // One macro stress unit is the micro one over alpha (pi_macro = alpha tau_m <pi'>, and a
     // linear micro modulus G' acts as alpha G' at the same frequency).
-    let mut expect = expected(&original, c);
     if let (Some(time), Some(g)) = (c.time_unit, c.g_scale) {
         let alpha = written.coupling_scaling()?.alpha;
         let stress = 1.0 / (alpha * g);
