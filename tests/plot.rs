@@ -985,3 +985,287 @@ fn measured_curves_in_pa_need_runs_with_units() {
         &scaled(&mp["g_storage_pa"], g0 * 2.0e4),
     );
 }
+
+/// A synthetic calibration.json of the scene `calibrate` (points, chosen, families with a
+/// K_s profile, warnings) over the synthetic sweep, with `fit` as given (may be null).
+/// Point 0 lies outside the simulated window (its fits and residuals null).
+fn calibration_json(fit: Value) -> Value {
+    let omega = [0.05, 0.1, 0.2, 0.5, 1.0];
+    let gs = [0.2, 0.3, 0.45, 0.7, 1.0];
+    let gl = [0.8, 1.1, 1.7, 3.0, 4.5];
+    let points: Vec<Value> = (0..omega.len())
+        .map(|i| {
+            let inside = i > 0;
+            let (fs, fl) = (gs[i] * (1.0 + 0.02 * i as f64), gl[i] * (1.0 - 0.01 * i as f64));
+            serde_json::json!({
+                "omega": omega[i], "g_storage": gs[i], "g_loss": gl[i],
+                "omega_model": 30.0 * omega[i], "inside": inside,
+                "g_storage_fit": if inside { Value::from(fs) } else { Value::Null },
+                "g_loss_fit": if inside { Value::from(fl) } else { Value::Null },
+                "residual_storage": if inside { Value::from((fs / gs[i]).ln()) } else { Value::Null },
+                "residual_loss": if inside { Value::from((fl / gl[i]).ln()) } else { Value::Null },
+            })
+        })
+        .collect();
+    let profile = |c: f64| -> Vec<Value> {
+        [25.0, 40.0, 60.0, 80.0, 100.0]
+            .iter()
+            .map(|k: &f64| serde_json::json!({"k_s": k, "error": 0.05 + c * (k / 60.0f64).ln().powi(2)}))
+            .collect()
+    };
+    serde_json::json!({
+        "max_error": 0.2,
+        "chosen": {"k_s": 62.5, "c_d": 3, "phi_gel": 0.69, "eta": 5.0, "omega_scale": 30.0,
+                   "g_scale": 17.5, "error": 0.07, "covered": 4, "points": 5,
+                   "k_s_rel_err": 0.06, "k_s_range": [52.0, 74.0], "eta_p_micro": 15.0},
+        "units": {"time": 30.0, "micro_stress": 1.0 / 17.5, "note": "..."},
+        "warnings": ["one point outside the window", "K_s poorly determined"],
+        "points": points,
+        "families": [
+            {"c_d": 2, "phi_gel": 0.69, "eta": 5.0, "k_s": 50.0, "error": 0.4, "covered": 4,
+             "profile": profile(2.0)},
+            {"c_d": 3, "phi_gel": 0.69, "eta": 5.0, "k_s": 62.5, "error": 0.07, "covered": 4,
+             "profile": profile(1.0)},
+        ],
+        "fit": fit,
+        "measured": {"file": "measured.csv", "omega": omega, "g_storage": gs, "g_loss": gl},
+        "omegas": [3.0, 30.0],
+    })
+}
+
+/// The synthetic sweep as a calibration.csv with the new phi_gel, eta columns.
+fn calibration_csv_with_families() -> String {
+    let mut t =
+        String::from("k_s,c_d,omega,g_storage,g_loss,g_storage_err,g_loss_err,phi_gel,eta\n");
+    for k in KS {
+        for c in CD {
+            for w in OMEGA {
+                let g = g_cal(k, c, w);
+                t += &format!(
+                    "{k},{c},{w},{g},{},{},{},0.69,5\n",
+                    0.1 * g,
+                    0.02 * g,
+                    0.002 * g
+                );
+            }
+        }
+    }
+    t
+}
+
+/// Values of `key` over the points of `j` (inside or outside the window), null left out.
+fn point_values(j: &Value, key: &str, inside: bool) -> Vec<f64> {
+    j["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["inside"].as_bool() == Some(inside))
+        .filter_map(|p| p[key].as_f64())
+        .collect()
+}
+
+#[test]
+fn a_calibration_json_with_points_gets_the_calibration_fit_figure() {
+    if !plotting_available() {
+        return;
+    }
+    let d = temp_dir("cal-fit");
+    std::fs::write(d.join("calibration.csv"), calibration_csv_with_families()).unwrap();
+    let (cc, a, b) = FIT;
+    let j = calibration_json(serde_json::json!({"c": cc, "a": a, "b": b}));
+    std::fs::write(d.join("calibration.json"), j.to_string()).unwrap();
+    let (out, _) = plot_ok(&[s(&d)]);
+    assert!(out.contains("calibration-fit.png"), "{out}");
+    let f = figure(&d, "calibration-fit");
+    assert_eq!(f["non_finite"], 0);
+    for inside in [true, false] {
+        let w = point_values(&j, "omega", inside);
+        for q in ["g_storage", "g_loss"] {
+            let name = if inside {
+                q.to_string()
+            } else {
+                format!("{q}_outside")
+            };
+            check_series(&f, "cal-fit", &name, &w, &point_values(&j, q, inside));
+        }
+    }
+    let w_in = point_values(&j, "omega", true);
+    assert_eq!(w_in.len(), 4);
+    for q in [
+        "g_storage_fit",
+        "g_loss_fit",
+        "residual_storage",
+        "residual_loss",
+    ] {
+        check_series(&f, "cal-fit", q, &w_in, &point_values(&j, q, true));
+    }
+    // The chosen family's (c_d = 3) K_s profile.
+    let prof = j["families"][1]["profile"].as_array().unwrap();
+    let pk: Vec<f64> = prof.iter().map(|p| p["k_s"].as_f64().unwrap()).collect();
+    let pe: Vec<f64> = prof.iter().map(|p| p["error"].as_f64().unwrap()).collect();
+    check_series(&f, "cal-fit", "profile", &pk, &pe);
+    assert_eq!(series(&f, "cal-fit", "profile")[0]["c_d"], 3);
+    let info = &f["calibration_fit"]["cal-fit"];
+    assert_eq!(info["warnings"], 2);
+    assert_eq!(info["inside"], 4);
+    assert_eq!(info["points"], 5);
+    assert_eq!(info["k_s"], 62.5);
+    assert_eq!(info["max_error"], 0.2);
+    close(info["window"][0].as_f64().unwrap(), 0.1, "window low");
+    close(info["window"][1].as_f64().unwrap(), 1.0, "window high");
+    // Without units.measured_omega / measured_stress: measured units, not Pa.
+    assert_eq!(f["units"], "measured");
+    assert_eq!(info["measured_units"]["g"], Value::Null);
+    // The older calibration figures still come from the same run.
+    let k = figure(&d, "calibration-ks");
+    assert_eq!(
+        k["calibration"]["cal-fit"]["fit_lines"].as_u64(),
+        Some(CD.len() as u64)
+    );
+    let ss = series(&k, "cal-fit", "g_storage");
+    assert_eq!(ss.len(), CD.len());
+    assert!(ss.iter().all(|s| s["phi_gel"] == 0.69 && s["eta"] == 5.0));
+    figure(&d, "calibration-cd");
+
+    // Named units: the axes (and figures.json) say so.
+    let mut j2 = j.clone();
+    j2["units"]["measured_omega"] = "rad/s".into();
+    j2["units"]["measured_stress"] = "Pa".into();
+    std::fs::write(d.join("calibration.json"), j2.to_string()).unwrap();
+    plot_ok(&[s(&d), "--figure", "calibration-fit"]);
+    let f = figure(&d, "calibration-fit");
+    assert_eq!(f["units"], "named");
+    assert_eq!(f["calibration_fit"]["cal-fit"]["measured_units"]["g"], "Pa");
+}
+
+#[test]
+fn a_calibration_without_a_power_law_draws_no_fit_line() {
+    if !plotting_available() {
+        return;
+    }
+    let d = temp_dir("cal-nofit");
+    std::fs::write(d.join("calibration.csv"), calibration_csv_with_families()).unwrap();
+    std::fs::write(
+        d.join("calibration.json"),
+        calibration_json(Value::Null).to_string(),
+    )
+    .unwrap();
+    let (_, err) = plot_ok(&[s(&d), "--figure", "calibration"]);
+    assert!(err.contains("fit is null"), "{err}");
+    let f = figure(&d, "calibration-ks");
+    let cal = &f["calibration"]["cal-nofit"];
+    assert_eq!(cal["fit"], Value::Null);
+    assert_eq!(cal["fit_lines"], 0);
+    // The chosen star on the sweep's own G'(K_s) at c_d = 3 (linear in ln K_s).
+    assert_eq!(cal["chosen"]["from"], "sweep");
+    let (k, k0, k1) = (62.5f64, 50.0f64, 100.0f64);
+    let (g0, g1) = (g_cal(k0, 3.0, 30.0), g_cal(k1, 3.0, 30.0));
+    let expect = g0 + (g1 - g0) * (k / k0).ln() / (k1 / k0).ln();
+    close(cal["chosen"]["g_storage"].as_f64().unwrap(), expect, "star");
+    for c in CD {
+        let ss: Vec<_> = series(&f, "cal-nofit", "g_storage")
+            .into_iter()
+            .filter(|s| s["c_d"].as_f64() == Some(c))
+            .collect();
+        assert_eq!(ss.len(), 1);
+    }
+    assert_eq!(
+        figure(&d, "calibration-cd")["calibration"]["cal-nofit"]["fit_lines"],
+        0
+    );
+    figure(&d, "calibration-fit");
+}
+
+/// Linear interpolation of (xs, ys) (xs increasing) at x.
+fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    let i = xs.iter().position(|&v| v >= x).unwrap();
+    if xs[i] == x {
+        return ys[i];
+    }
+    ys[i - 1] + (ys[i] - ys[i - 1]) * (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+}
+
+#[test]
+fn a_measured_tensile_curve_of_the_runs_label_is_compared() {
+    if !plotting_available() {
+        return;
+    }
+    // Simulated = 1.1 x measured on the simulated range: a relative L2 distance of 10%,
+    // peak stress +10% at the same strain. The row at strain 0 (9.0, the impulsive start)
+    // is left out; the measured point at 0.5 is beyond the simulated strains.
+    let f_meas = |e: f64| interp(&[0.1, 0.2, 0.3, 0.4, 0.5], &[1.0, 2.0, 3.0, 2.5, 1.0], e);
+    let strains = [0.0, 0.1, 0.2, 0.3, 0.4];
+    let rows: Vec<(f64, f64, f64)> = strains
+        .iter()
+        .map(|&e| (e, if e == 0.0 { 9.0 } else { 1.1 * f_meas(e) }, 1.0))
+        .collect();
+    let d = synthetic_tensile("cmp", &rows);
+    let me = [0.1, 0.15, 0.2, 0.3, 0.35, 0.5];
+    let ms: Vec<f64> = me.iter().map(|&e| f_meas(e)).collect();
+    let m = d.join("measured.csv");
+    let mut text = String::from("strain,stress\n");
+    for (e, s) in me.iter().zip(&ms) {
+        text += &format!("{e},{s}\n");
+    }
+    std::fs::write(&m, text).unwrap();
+    let (_, err) = plot_ok(&[
+        s(&d),
+        "--figure",
+        "stress-strain",
+        "--measured",
+        &format!("cmp={}", s(&m)),
+    ]);
+    assert!(err.contains("relative L2 distance 10.0%"), "{err}");
+    let f = figure(&d, "stress-strain");
+    let c = &f["comparisons"].as_array().unwrap()[0];
+    assert_eq!(c["run"], "cmp");
+    assert_eq!(c["units"], "model");
+    assert_eq!(c["column"], "stress");
+    // Independently: the simulated curve (strain > 0) at the measured strains inside it.
+    let (sx, sy): (Vec<f64>, Vec<f64>) = rows[1..].iter().map(|r| (r.0, r.1)).unzip();
+    let inside: Vec<usize> = (0..me.len()).filter(|&i| me[i] <= 0.4).collect();
+    assert_eq!(c["points"].as_u64(), Some(inside.len() as u64));
+    let num: f64 = inside
+        .iter()
+        .map(|&i| (interp(&sx, &sy, me[i]) - ms[i]).powi(2))
+        .sum();
+    let den: f64 = inside.iter().map(|&i| ms[i].powi(2)).sum();
+    let l2 = (num / den).sqrt();
+    close(c["relative_l2"].as_f64().unwrap(), l2, "relative L2");
+    assert!((l2 - 0.1).abs() < 1e-12, "closed form: {l2}");
+    close(
+        c["simulated"]["peak_stress"].as_f64().unwrap(),
+        3.3,
+        "sim peak",
+    );
+    close(
+        c["simulated"]["strain_at_peak"].as_f64().unwrap(),
+        0.3,
+        "sim eps",
+    );
+    close(c["measured"]["peak_stress"].as_f64().unwrap(), 3.0, "peak");
+    close(
+        c["measured"]["strain_at_peak"].as_f64().unwrap(),
+        0.3,
+        "eps",
+    );
+    close(
+        c["peak_stress_rel_diff"].as_f64().unwrap(),
+        0.1,
+        "peak diff",
+    );
+    close(
+        c["strain_at_peak_rel_diff"].as_f64().unwrap(),
+        0.0,
+        "eps diff",
+    );
+    // A measured curve of another label is drawn, not compared.
+    plot_ok(&[
+        s(&d),
+        "--figure",
+        "stress-strain",
+        "--measured",
+        &format!("other={}", s(&m)),
+    ]);
+    assert!(figure(&d, "stress-strain").get("comparisons").is_none());
+}
