@@ -150,7 +150,7 @@ fn measured() -> &'static PathBuf {
         let text = std::fs::read_to_string(out.join("saos.csv")).unwrap();
         let mut csv =
             String::from("# SAOS of the model at K_s = 70, c_d = 3 (seed 99, 8 realizations)\n");
-        csv.push_str("g_loss,omega,g_storage,realizations\n");
+        csv.push_str("g_loss_pa,omega_rad_s,g_storage_pa,realizations\n");
         for l in text.lines().skip(1) {
             let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
             eprintln!(
@@ -452,6 +452,13 @@ fn calibrated_tensile_case_is_consistent() {
         m.phi_gel = n.phi_gel;
     }
     expected.coupling.as_mut().unwrap().eta_p_micro = Some(eta_p);
+    let recorded = cal.coupling.as_ref().unwrap().eta_p_micro_for.clone();
+    assert_eq!(
+        recorded,
+        cal.network_fingerprint(),
+        "eta_p_micro recorded for this network"
+    );
+    expected.coupling.as_mut().unwrap().eta_p_micro_for = recorded;
     expected.units = cal.units;
     assert_eq!(
         cal, expected,
@@ -462,7 +469,7 @@ fn calibrated_tensile_case_is_consistent() {
 /// A measured CSV from (omega, G', G'') rows.
 fn write_curve(name: &str, rows: &[(f64, f64, f64)]) -> PathBuf {
     let path = tmp().join(name);
-    let mut text = String::from("omega,g_storage,g_loss\n");
+    let mut text = String::from("omega_rad_s,g_storage_pa,g_loss_pa\n");
     for (w, s, l) in rows {
         text.push_str(&format!("{w},{s},{l}\n"));
     }

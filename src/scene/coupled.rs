@@ -920,6 +920,29 @@ pub fn roles(case: &Case, world: &World, n_macro: usize) -> Result<Roles> {
     world.roles(m)
 }
 
+/// Whether `coupling.eta_p_micro` was measured for the case's network (`--check`).
+fn eta_p_provenance(case: &Case) -> String {
+    let c = case.coupling.as_ref();
+    let Some(eta) = c.and_then(|c| c.eta_p_micro) else {
+        return "not given".into();
+    };
+    match (
+        c.and_then(|c| c.eta_p_micro_for.as_ref()),
+        case.network_fingerprint(),
+    ) {
+        (_, None) => format!("{eta} (not a network model)"),
+        (None, Some(_)) => format!(
+            "{eta}: NOT RECORDED for which network; measure it on this one (scene shear, or \
+             scene calibrate writes it with coupling.eta_p_micro_for)"
+        ),
+        (Some(a), Some(b)) if *a == b => format!("{eta}: this network ({b})"),
+        (Some(a), Some(b)) => format!(
+            "{eta}: ANOTHER network ({a}); this case's is {b}: alpha is off by the ratio of the \
+             two eta'_p, measure it again"
+        ),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -959,28 +982,5 @@ mod tests {
             quiet.add(std::iter::once((0.0, &[1.0, 0.0, 0.0, 1.0][..])));
         }
         assert!(quiet.summary(0.0, 1.0)["snr"].is_null());
-    }
-}
-
-/// Whether `coupling.eta_p_micro` was measured for the case's network (`--check`).
-fn eta_p_provenance(case: &Case) -> String {
-    let c = case.coupling.as_ref();
-    let Some(eta) = c.and_then(|c| c.eta_p_micro) else {
-        return "not given".into();
-    };
-    match (
-        c.and_then(|c| c.eta_p_micro_for.as_ref()),
-        case.network_fingerprint(),
-    ) {
-        (_, None) => format!("{eta} (not a network model)"),
-        (None, Some(_)) => format!(
-            "{eta}: NOT RECORDED for which network; measure it on this one (scene shear, or \
-             scene calibrate writes it with coupling.eta_p_micro_for)"
-        ),
-        (Some(a), Some(b)) if *a == b => format!("{eta}: this network ({b})"),
-        (Some(a), Some(b)) => format!(
-            "{eta}: ANOTHER network ({a}); this case's is {b}: alpha is off by the ratio of the \
-             two eta'_p, measure it again"
-        ),
     }
 }

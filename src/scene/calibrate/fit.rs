@@ -216,7 +216,14 @@ pub fn coverage_intervals(ln_w: &[f64], window: (f64, f64)) -> (usize, Vec<(f64,
                 break;
             }
             let count = j - i + 1;
-            let interval = (lo - ln_w[i], hi - ln_w[j]);
+            // A block spanning the window exactly gives one shift; round-off may order
+            // its two ends the wrong way by an ulp.
+            let (a, b) = (lo - ln_w[i], hi - ln_w[j]);
+            let interval = if a <= b {
+                (a, b)
+            } else {
+                (0.5 * (a + b), 0.5 * (a + b))
+            };
             if count > best {
                 best = count;
                 out.clear();
@@ -453,6 +460,18 @@ mod tests {
         // A wrong fixed stress scale by e^0.5 costs exactly 0.5 when nothing else moves.
         let m = evaluate(&fam, &c, 40f64.ln(), 0.0, Some(0.5)).unwrap();
         assert!((m.error - 0.5).abs() < 1e-9, "{}", m.error);
+    }
+
+    #[test]
+    fn a_curve_spanning_the_window_exactly_gives_one_ordered_shift() {
+        // ln(27 x) - ln(3 x) equals ln 27 - ln 3 only to round-off for most x.
+        for k in 1..200 {
+            let x = 0.37 * k as f64;
+            let lw = [(3.0 * x).ln(), (9.0 * x).ln(), (27.0 * x).ln()];
+            let (n, iv) = coverage_intervals(&lw, (3f64.ln(), 27f64.ln()));
+            assert_eq!(n, 3, "x = {x}");
+            assert!(iv.iter().all(|i| i.0 <= i.1), "x = {x}: {iv:?}");
+        }
     }
 
     #[test]

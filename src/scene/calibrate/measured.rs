@@ -18,7 +18,14 @@ pub struct Measured {
     pub g_storage: Vec<f64>,
     /// Loss moduli.
     pub g_loss: Vec<f64>,
+    /// Whether the header names SI columns (`omega_rad_s`, `g_storage_pa`, `g_loss_pa`: the
+    /// curve is in rad/s and Pa) rather than `omega`, `g_storage`, `g_loss` (any units).
+    pub si: bool,
 }
+
+/// The SI column names of a measured curve (rad/s, Pa), as `scripts/plot --measured` reads
+/// them.
+pub const SI_COLUMNS: [&str; 3] = ["omega_rad_s", "g_storage_pa", "g_loss_pa"];
 
 impl Measured {
     /// Read a CSV with a header naming (at least) `omega`, `g_storage` and `g_loss`, in any
@@ -59,12 +66,22 @@ impl Measured {
                     key,
                     format!(
                         "`{shown}` has no column `{name}`: its header must name omega, \
-                         g_storage and g_loss (comma-separated), found `{header}`"
+                         g_storage and g_loss (any units) or omega_rad_s, g_storage_pa and \
+                         g_loss_pa (rad/s and Pa), comma-separated; found `{header}`"
                     ),
                 )
             })
         };
-        let cols = [column("omega")?, column("g_storage")?, column("g_loss")?];
+        let si = SI_COLUMNS.iter().all(|c| names.iter().any(|n| n == c));
+        let cols = if si {
+            [
+                column(SI_COLUMNS[0])?,
+                column(SI_COLUMNS[1])?,
+                column(SI_COLUMNS[2])?,
+            ]
+        } else {
+            [column("omega")?, column("g_storage")?, column("g_loss")?]
+        };
         let mut rows: Vec<[f64; 3]> = Vec::new();
         for (line, l) in lines {
             let fields: Vec<&str> = l.split(',').map(str::trim).collect();
@@ -124,6 +141,7 @@ impl Measured {
             omega: rows.iter().map(|r| r[0]).collect(),
             g_storage: rows.iter().map(|r| r[1]).collect(),
             g_loss: rows.iter().map(|r| r[2]).collect(),
+            si,
         })
     }
 

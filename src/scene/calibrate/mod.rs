@@ -495,14 +495,15 @@ fn jackknife(
 // Warnings.
 // ---------------------------------------------------------------------------------------
 
-/// Mean over the points inside of ln(G''/G') model minus measured (> 0: the model is
-/// more viscous than the sample at the matched frequencies).
-fn ratio_bias(m: &fit::Mapping) -> f64 {
+/// Mean and rms over the points inside of ln(G''/G') model minus measured (mean > 0: the
+/// model is more viscous than the sample at the matched frequencies).
+fn ratio_bias(m: &fit::Mapping) -> (f64, f64) {
     let d: Vec<f64> = (0..m.inside.len())
         .filter(|&i| m.inside[i])
         .map(|i| m.residual_loss[i] - m.residual_storage[i])
         .collect();
-    d.iter().sum::<f64>() / d.len().max(1) as f64
+    let n = d.len().max(1) as f64;
+    (d.iter().sum::<f64>() / n, (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt())
 }
 
 /// The range of G''/G' the families reach anywhere in the window (at any K_s of the grid).
@@ -613,28 +614,30 @@ fn warnings(
         ));
     }
     if m.error > MAX_ERROR {
-        let bias = ratio_bias(m);
+        let (bias, rms) = ratio_bias(m);
         let (rlo, rhi) = model_ratio_range(fams);
-        let meas: Vec<f64> = (0..n)
-            .map(|i| measured.g_loss[i] / measured.g_storage[i])
-            .collect();
-        let (mlo, mhi) = meas
-            .iter()
-            .fold((f64::MAX, f64::MIN), |a, &r| (a.0.min(r), a.1.max(r)));
+        let meas: Vec<f64> = (0..n).map(|i| measured.g_loss[i] / measured.g_storage[i]).collect();
+        let (mlo, mhi) = meas.iter().fold((f64::MAX, f64::MIN), |a, &r| (a.0.min(r), a.1.max(r)));
+        let side = if bias > 0.5 * rms {
+            "the model is more viscous".to_string()
+        } else if bias < -0.5 * rms {
+            "the model is more elastic".to_string()
+        } else {
+            "its frequency dependence differs: too viscous at some frequencies, too elastic at \
+             others"
+                .to_string()
+        };
         w.push(format!(
             "the fit error E = {:.3} (rms log residual) exceeds {MAX_ERROR} (a factor {:.2} per \
              point): the swept networks do not represent this curve. At the matched \
-             frequencies the model's G''/G' is {:.3}x the measured one ({}); the measured \
-             G''/G' spans {mlo:.3} .. {mhi:.3}, the swept networks reach {rlo:.3} .. {rhi:.3} in \
-             the window. What moves G''/G' in this model: docs/loss-tangent.md",
+             frequencies the model's G''/G' is off by a factor {:.2} on average ({side}; mean \
+             factor {:.3}); the measured G''/G' spans {mlo:.3} .. {mhi:.3}, the swept networks \
+             reach {rlo:.3} .. {rhi:.3} in the window. What moves G''/G' in this model: \
+             docs/loss-tangent.md",
             m.error,
             m.error.exp(),
+            rms.exp(),
             bias.exp(),
-            if bias > 0.0 {
-                "the model is more viscous"
-            } else {
-                "the model is more elastic"
-            }
         ));
     }
     let (klo, khi) = k_s_range(sol, jk);
@@ -1187,7 +1190,14 @@ fn report(
         ))
     );
     let tensile_out = match &c.tensile_case {
-        Some(t) => Some(write_tensile(case, t, p, so, sg, eta_p, out)?),
+        Some(t) => Some(write_tensile(
+            case,
+            t,
+            p,
+            (so, sg, measured.si),
+            eta_p,
+            out,
+        )?),
         None => None,
     };
     let jk = a.jackknife.as_ref();
@@ -1209,6 +1219,8 @@ fn report(
         "units": {
             "time": so,
             "micro_stress": 1.0 / sg,
+            "measured_omega": if measured.si { "rad/s" } else { "measured units" },
+            "measured_stress": if measured.si { "Pa" } else { "measured units" },
             "note": "one model time unit is `time` measured time units (s when omega is in rad/s); \
                      one micro stress unit is `micro_stress` measured stress units (Pa when G is in Pa)",
         },
@@ -1259,8 +1271,7 @@ fn write_tensile(
     case: &Case,
     t: &str,
     p: Params,
-    so: f64,
-    sg: f64,
+    (so, sg, si): (f64, f64, bool),
     eta_p: Option<(f64, f64)>,
     out: &Path,
 ) -> Result<std::path::PathBuf> {
@@ -1299,9 +1310,17 @@ fn write_tensile(
         phi_gel: p.phi_gel,
         eta: p.eta,
         eta_p_micro: eta_p.map(|e| e.0),
-        time_unit: Some(so),
-        g_scale: Some(sg),
+        // Units only from a curve in rad/s and Pa: a normalised curve's scales are no SI.
+        time_unit: si.then_some(so),
+        g_scale: si.then_some(sg),
     };
+    if !si {
+        log::info!(
+            "the measured curve names no SI columns ({}): calibrated-tensile.toml gets no \
+             [units]",
+            measured::SI_COLUMNS.join(", ")
+        );
+    }
     write_calibrated_tensile(src, &path, &header, &cal)?;
     log::info!("wrote {}", path.display());
     Ok(path)
