@@ -503,7 +503,10 @@ fn ratio_bias(m: &fit::Mapping) -> (f64, f64) {
         .map(|i| m.residual_loss[i] - m.residual_storage[i])
         .collect();
     let n = d.len().max(1) as f64;
-    (d.iter().sum::<f64>() / n, (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt())
+    (
+        d.iter().sum::<f64>() / n,
+        (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
+    )
 }
 
 /// The range of G''/G' the families reach anywhere in the window (at any K_s of the grid).
@@ -616,8 +619,12 @@ fn warnings(
     if m.error > MAX_ERROR {
         let (bias, rms) = ratio_bias(m);
         let (rlo, rhi) = model_ratio_range(fams);
-        let meas: Vec<f64> = (0..n).map(|i| measured.g_loss[i] / measured.g_storage[i]).collect();
-        let (mlo, mhi) = meas.iter().fold((f64::MAX, f64::MIN), |a, &r| (a.0.min(r), a.1.max(r)));
+        let meas: Vec<f64> = (0..n)
+            .map(|i| measured.g_loss[i] / measured.g_storage[i])
+            .collect();
+        let (mlo, mhi) = meas
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, &r| (a.0.min(r), a.1.max(r)));
         let side = if bias > 0.5 * rms {
             "the model is more viscous".to_string()
         } else if bias < -0.5 * rms {
