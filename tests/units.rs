@@ -293,3 +293,66 @@ fn check_prints_the_physical_film() {
     assert!(o.status.success());
     assert!(!text.contains("[mm]") && !text.contains("[Pa]"), "{text}");
 }
+
+/// `tensile.measured`: a run compared with its own curve in Pa is 0 away; with that curve
+/// x 1.25 its L2 distance is 0.25/1.25 = 0.2 and its peak 1/1.25 - 1 = -0.2 off exactly
+/// (the smoothing and the interpolation are linear); a Pa curve without units.stress is
+/// refused, naming the key.
+#[test]
+fn a_tensile_run_reports_its_distance_to_a_measured_curve() {
+    let plain = run(TENSILE, &[SHORT], "compare-plain");
+    let (h, rows) = table(&plain.join("tensile.csv"));
+    let (e, s) = (col(&h, "strain"), col(&h, "stress_mean"));
+    let write = |name: &str, factor: f64| {
+        let mut text = String::from("# the run's own curve\nstrain,stress_pa\n");
+        for r in &rows {
+            text.push_str(&format!("{},{}\n", r[e], num(&r[s]) * STRESS * factor));
+        }
+        let path = out_dir(name).join("measured.csv");
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    for (tag, factor, l2, peak) in [
+        ("compare-same", 1.0, 0.0, 0.0),
+        ("compare-high", 1.25, 0.2, -0.2),
+    ] {
+        let m = format!(
+            "tensile.measured=\"{}\"",
+            write(&format!("{tag}-data"), factor).display()
+        );
+        let mut sets = vec![SHORT, &m];
+        sets.extend(ALL_UNITS);
+        let j = summary(&run(TENSILE, &sets, tag));
+        let c = &j["final"]["measured_comparison"];
+        eprintln!("{tag}: {c}");
+        let got = |k: &str| c["comparison"][k].as_f64().unwrap();
+        assert!((got("l2") - l2).abs() < 1e-9, "{tag}: {c}");
+        assert!((got("peak_stress_error") - peak).abs() < 1e-9, "{tag}: {c}");
+        assert!((got("strain_at_peak") - got("measured_strain_at_peak")).abs() < 1e-9);
+        let pa = c["peak_stress_pa"].as_f64().unwrap();
+        assert!((pa / (got("peak_stress") * STRESS) - 1.0).abs() < 1e-12);
+    }
+    // In Pa without units.stress: refused before the run.
+    let m = format!(
+        "tensile.measured=\"{}\"",
+        write("compare-nounits-data", 1.0).display()
+    );
+    let out = lhmm_check(TENSILE, &[SHORT, &m]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("tensile.measured") && stderr.contains("units.stress"),
+        "{stderr}"
+    );
+}
+
+/// `lhmm-mpi CASE --check` with `--set`s.
+fn lhmm_check(case: &str, sets: &[&str]) -> std::process::Output {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_lhmm-mpi"));
+    cmd.arg(root().join(case)).arg("--check");
+    for s in sets {
+        cmd.arg("--set").arg(s);
+    }
+    cmd.output().unwrap()
+}

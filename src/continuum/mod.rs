@@ -20,6 +20,7 @@
 pub mod analytic;
 pub mod channel;
 pub mod comm;
+pub mod compare;
 pub mod curve;
 pub mod decomp;
 pub mod density;

@@ -429,6 +429,11 @@ pub struct TensileSpec {
     /// Clumping guard: largest allowed fluid density over the initial density.
     #[serde(default = "default_density_max")]
     pub density_max: f64,
+    /// A measured tensile curve to compare with (CSV `strain,stress_pa` in Pa, which needs
+    /// units.stress, or `strain,stress` in model units): `summary.json` gets
+    /// `final.measured_comparison`; a relative path is taken from the case file's directory.
+    #[serde(default)]
+    pub measured: Option<String>,
 }
 
 /// Start-up channel flow: walls at y = 0 and y = H, periodic along x; the medium is [sdpd]

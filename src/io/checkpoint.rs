@@ -31,12 +31,13 @@ pub const VERSION: u64 = 2;
 
 /// Case keys (dotted prefixes) that do not change the physics of a run, so a restart may
 /// change them: outputs, checkpoints, the rank layout, how long the run goes on and the
-/// physical units the outputs are also written in.
+/// physical units the outputs are also written in, the measured curve they are compared with.
 pub const NON_PHYSICS: &[&str] = &[
     "output",
     "checkpoint",
     "run.macro_ranks",
     "tensile.final_strain",
+    "tensile.measured",
     "units",
 ];
 

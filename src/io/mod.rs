@@ -11,6 +11,7 @@ pub mod checkpoint;
 pub mod cli;
 pub mod fields;
 pub mod h5;
+pub mod measured;
 pub mod output;
 pub mod overrides;
 pub mod reference;
@@ -43,6 +44,7 @@ pub const CASE_RELATIVE_PATHS: &[&str] = &[
     "calibrate.measured",
     "calibrate.sweep_from",
     "calibrate.tensile_case",
+    "tensile.measured",
     "micro.maxwell.saos",
 ];
 

@@ -1124,6 +1124,15 @@ pub const KEYS: &[KeyDoc] = &[
         "Strain between rows of `tensile.csv`.",
     ),
     key(
+        "tensile.measured",
+        Str,
+        None,
+        "a readable CSV with a header naming strain and stress_pa (needs units.stress) or stress; >= 2 rows, strains increasing",
+        "A measured tensile curve to compare with (CSV `strain,stress_pa` in Pa, which needs \
+         units.stress, or `strain,stress` in model units): `summary.json` gets \
+         `final.measured_comparison`; a relative path is taken from the case file's directory.",
+    ),
+    key(
         "tensile.snapshot_strains",
         FloatArray,
         Some("[]"),

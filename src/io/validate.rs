@@ -1286,6 +1286,9 @@ impl Case {
 
     /// The tensile film, its walls, drive and guard (scene `tensile`).
     fn validate_tensile(&self, t: &TensileSpec) -> Result<()> {
+        if let Some(m) = &t.measured {
+            crate::io::measured::read_tensile_curve(std::path::Path::new(m), &self.units())?;
+        }
         for (k, given) in [
             ("time.dt", self.time.dt.is_some()),
             ("time.allow_dt_above_limit", self.time.allow_dt_above_limit),

@@ -716,6 +716,29 @@ fn one(
     if let Some(physical) = physical {
         v["physical"] = physical;
     }
+    if let Some(m) = case.tensile.as_ref().and_then(|t| t.measured.as_ref()) {
+        let measured = crate::io::measured::read_tensile_curve(Path::new(m), &units)?;
+        let c = crate::continuum::compare::compare(&points, &measured);
+        if let Some(c) = &c {
+            log::info!(
+                "against the measured curve `{m}`: L2 {:.3} over {} points, peak {:+.1}% (at \
+                 strain {} against {}), failure strain {:?} against {:?}",
+                c.l2,
+                c.points,
+                100.0 * c.peak_stress_error,
+                c.strain_at_peak,
+                c.measured_strain_at_peak,
+                c.failure_strain,
+                c.measured_failure_strain
+            );
+        }
+        v["measured_comparison"] = json!({
+            "file": m,
+            "comparison": c,
+            "peak_stress_pa": c.and_then(|c| units.stress_pa(c.peak_stress)),
+            "measured_peak_stress_pa": c.and_then(|c| units.stress_pa(c.measured_peak_stress)),
+        });
+    }
     Ok(v)
 }
 
