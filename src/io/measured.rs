@@ -1,6 +1,8 @@
-//! A measured tensile curve (`tensile.measured`): a CSV of strain against stress, in Pa
-//! (`strain,stress_pa`, converted with units.stress) or in model units (`strain,stress`),
-//! read and checked before the run so that `--check` refuses a bad file.
+//! Measured curves given to a case: the CSV they share ([`Table`]: a header naming the
+//! columns, `#` comment and blank lines skipped), and the tensile curve (`tensile.measured`):
+//! strain against stress, in Pa (`strain,stress_pa`, converted with units.stress) or in
+//! model units (`strain,stress`), read and checked before the run so that `--check` refuses
+//! a bad file. (The SAOS curve of scene `calibrate` is read on the same [`Table`].)
 
 use crate::units::Units;
 use crate::{Error, Result};
@@ -8,34 +10,68 @@ use std::path::Path;
 
 const KEY: &str = "tensile.measured";
 
+/// A measured curve's CSV: its header and its data lines, each split at commas and trimmed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    /// The header line as written.
+    pub header: String,
+    /// The column names (trimmed, quotes removed).
+    pub names: Vec<String>,
+    /// The data lines: (line number in the file, fields).
+    pub rows: Vec<(usize, Vec<String>)>,
+}
+
+impl Table {
+    /// Read the CSV at `path`, skipping blank lines and lines starting with `#`. Errors name
+    /// `key` and the file; an empty file's says it needs the header `expect`.
+    pub fn read(path: &Path, key: &str, expect: &str) -> Result<Self> {
+        let shown = path.display();
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            Error::case(
+                key,
+                format!("cannot read the measured curve `{shown}`: {e}"),
+            )
+        })?;
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| (i + 1, l.trim()))
+            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+        let (_, header) = lines.next().ok_or_else(|| {
+            Error::case(
+                key,
+                format!("`{shown}` is empty; it needs a header {expect} and rows"),
+            )
+        })?;
+        let split = |l: &str| {
+            l.split(',')
+                .map(|f| f.trim().to_string())
+                .collect::<Vec<_>>()
+        };
+        Ok(Table {
+            header: header.to_string(),
+            names: header
+                .split(',')
+                .map(|h| h.trim().trim_matches('"').to_string())
+                .collect(),
+            rows: lines.map(|(n, l)| (n, split(l))).collect(),
+        })
+    }
+
+    /// The index of column `name`.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+}
+
 /// The (strain, stress) rows of the file at `path` in model stress units, in strain order.
 /// Errors name `tensile.measured`, the file and the line.
 pub fn read_tensile_curve(path: &Path, units: &Units) -> Result<Vec<(f64, f64)>> {
     let shown = path.display();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Error::case(
-            KEY,
-            format!("cannot read the measured curve `{shown}`: {e}"),
-        )
-    })?;
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let (_, header) = lines.next().ok_or_else(|| {
-        Error::case(
-            KEY,
-            format!("`{shown}` is empty; it needs a header and rows"),
-        )
-    })?;
-    let names: Vec<&str> = header
-        .split(',')
-        .map(|h| h.trim().trim_matches('"'))
-        .collect();
-    let col = |n: &str| names.iter().position(|h| *h == n);
-    let strain = col("strain");
-    let (stress, pa) = match (col("stress_pa"), col("stress")) {
+    let table = Table::read(path, KEY, "`strain,stress_pa` or `strain,stress`")?;
+    let header = &table.header;
+    let strain = table.column("strain");
+    let (stress, pa) = match (table.column("stress_pa"), table.column("stress")) {
         (Some(c), _) => (Some(c), true),
         (None, c) => (c, false),
     };
@@ -59,8 +95,7 @@ pub fn read_tensile_curve(path: &Path, units: &Units) -> Result<Vec<(f64, f64)>>
         ));
     }
     let mut rows = Vec::new();
-    for (line, l) in lines {
-        let v: Vec<&str> = l.split(',').map(str::trim).collect();
+    for (line, v) in &table.rows {
         let num = |c: usize| {
             v.get(c)
                 .and_then(|x| x.parse::<f64>().ok())

@@ -101,32 +101,45 @@ fn fits<const D: usize>(
     crate::parallel::distribute(world, tasks.len(), |t| {
         let (omega, gamma0, replica) = tasks[t];
         let model = cache.fresh(case, replica)?;
-        let c0 = model.cost();
-        let p = oscillate(
-            model.as_mut(),
-            gamma0,
-            omega,
-            s.transient_cycles,
-            s.cycles,
-            s.spans_per_cycle,
-        )?;
+        let f = fit_at(model.as_mut(), s, omega, gamma0, replica)?;
         log::info!(
             "omega {omega:.4e}, gamma0 {gamma0}, realization {replica}: G' = {:.5e} +- {:.1e}, G'' = {:.5e} +- {:.1e}",
-            p.g_storage,
-            p.g_storage_err,
-            p.g_loss,
-            p.g_loss_err
+            f.g_storage,
+            f.g_storage_err,
+            f.g_loss,
+            f.g_loss_err
         );
-        Ok(Fit {
-            omega,
-            gamma0,
-            replica,
-            g_storage: p.g_storage,
-            g_loss: p.g_loss,
-            g_storage_err: p.g_storage_err,
-            g_loss_err: p.g_loss_err,
-            cost: model.cost() - c0,
-        })
+        Ok(f)
+    })
+}
+
+/// `model` oscillated at (omega, gamma0) with the `[saos]` cycles: the [`Fit`] of
+/// realization `replica`, its cost the particle-steps spent.
+pub fn fit_at<const D: usize>(
+    model: &mut dyn MicroModel<D>,
+    s: &SaosSpec,
+    omega: f64,
+    gamma0: f64,
+    replica: usize,
+) -> Result<Fit> {
+    let c0 = model.cost();
+    let p = oscillate(
+        model,
+        gamma0,
+        omega,
+        s.transient_cycles,
+        s.cycles,
+        s.spans_per_cycle,
+    )?;
+    Ok(Fit {
+        omega,
+        gamma0,
+        replica,
+        g_storage: p.g_storage,
+        g_loss: p.g_loss,
+        g_storage_err: p.g_storage_err,
+        g_loss_err: p.g_loss_err,
+        cost: model.cost() - c0,
     })
 }
 

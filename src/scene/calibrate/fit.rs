@@ -299,27 +299,31 @@ fn minimise(
     Some(best)
 }
 
-/// The ln s_omega intervals to search and the coverage they give.
-fn shift_intervals(fam: &Family, curve: &Curve, fixed: Fixed) -> (usize, Vec<(f64, f64)>) {
-    match fixed.ln_omega_scale {
+/// The ln s_omega intervals to search and how many measured points (`ln_w`) they place
+/// inside the window: the given mapping alone, or those of [`coverage_intervals`].
+pub fn coverage(
+    ln_w: &[f64],
+    window: (f64, f64),
+    ln_omega_scale: Option<f64>,
+) -> (usize, Vec<(f64, f64)>) {
+    match ln_omega_scale {
         Some(ls) => {
-            let (lo, hi) = fam.window();
-            let t = tol(&fam.ln_w);
-            let n = curve
-                .ln_w
+            let (lo, hi) = window;
+            let t = TOL * (hi - lo).abs().max(1.0);
+            let n = ln_w
                 .iter()
                 .filter(|&&w| w + ls >= lo - t && w + ls <= hi + t)
                 .count();
             (n, vec![(ls, ls)])
         }
-        None => coverage_intervals(&curve.ln_w, fam.window()),
+        None => coverage_intervals(ln_w, window),
     }
 }
 
 /// The best mapping of `curve` onto `fam` with the coverage rule; None when no measured
 /// point can be placed inside the window (a fixed s_omega outside it).
 pub fn fit_family(fam: &Family, curve: &Curve, fixed: Fixed) -> Option<Solution> {
-    let (_, intervals) = shift_intervals(fam, curve, fixed);
+    let (_, intervals) = coverage(&curve.ln_w, fam.window(), fixed.ln_omega_scale);
     let k_range = (fam.ln_k[0], fam.ln_k[fam.ln_k.len() - 1]);
     let best_in = |k: (f64, f64)| {
         intervals

@@ -2,6 +2,7 @@
 //! units, read and checked before anything is simulated.
 
 use super::fit::Curve;
+use crate::io::measured::Table;
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
@@ -39,29 +40,10 @@ impl Measured {
     /// [`Self::read`] for the case key `key` (named in the errors).
     pub fn read_as(path: &Path, key: &str) -> Result<Self> {
         let shown = path.display();
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            Error::case(
-                key,
-                format!("cannot read the measured curve `{shown}`: {e}"),
-            )
-        })?;
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-        let (_, header) = lines.next().ok_or_else(|| {
-            Error::case(
-                key,
-                format!("`{shown}` is empty; it needs a header `omega,g_storage,g_loss` and rows"),
-            )
-        })?;
-        let names: Vec<String> = header
-            .split(',')
-            .map(|h| h.trim().trim_matches('"').to_string())
-            .collect();
+        let table = Table::read(path, key, "`omega,g_storage,g_loss`")?;
+        let (header, names) = (&table.header, &table.names);
         let column = |name: &str| {
-            names.iter().position(|n| n == name).ok_or_else(|| {
+            table.column(name).ok_or_else(|| {
                 Error::case(
                     key,
                     format!(
@@ -72,7 +54,7 @@ impl Measured {
                 )
             })
         };
-        let si = SI_COLUMNS.iter().all(|c| names.iter().any(|n| n == c));
+        let si = SI_COLUMNS.iter().all(|c| table.column(c).is_some());
         let cols = if si {
             [
                 column(SI_COLUMNS[0])?,
@@ -83,8 +65,7 @@ impl Measured {
             [column("omega")?, column("g_storage")?, column("g_loss")?]
         };
         let mut rows: Vec<[f64; 3]> = Vec::new();
-        for (line, l) in lines {
-            let fields: Vec<&str> = l.split(',').map(str::trim).collect();
+        for (line, fields) in &table.rows {
             if fields.len() != names.len() {
                 return Err(Error::case(
                     key,
@@ -153,15 +134,5 @@ impl Measured {
             ln_gs: ln(&self.g_storage),
             ln_gl: ln(&self.g_loss),
         }
-    }
-
-    /// Rows whose frequency, times `omega_scale`, lies inside the window [lo, hi] (model
-    /// units, relative tolerance 1e-9).
-    pub fn inside(&self, omega_scale: f64, lo: f64, hi: f64) -> usize {
-        let t = 1e-9;
-        self.omega
-            .iter()
-            .filter(|&&w| w * omega_scale >= lo * (1.0 - t) && w * omega_scale <= hi * (1.0 + t))
-            .count()
     }
 }

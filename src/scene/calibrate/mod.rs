@@ -54,9 +54,8 @@ use crate::io::output::{write_json, Csv};
 use crate::micro::model::{MicroModel, ModelState};
 use crate::micro::network::Network;
 use crate::micro::registry;
-use crate::micro::saos::oscillate;
 use crate::parallel::World;
-use crate::scene::saos::{combine, frequencies, Fit, Point};
+use crate::scene::saos::{combine, fit_at, frequencies, Fit, Point};
 use crate::{Error, Result};
 use fit::{Curve, Family, Fixed, Solution};
 use serde::{Deserialize, Serialize};
@@ -275,15 +274,7 @@ fn run_tasks<const D: usize>(
             }
         };
         model.restore(state)?;
-        let c0 = model.cost();
-        let p = oscillate(
-            model,
-            s.gamma0,
-            omega,
-            s.transient_cycles,
-            s.cycles,
-            s.spans_per_cycle,
-        )?;
+        let fit = fit_at(model, s, omega, s.gamma0, replica)?;
         let Params {
             k_s,
             c_d,
@@ -293,23 +284,14 @@ fn run_tasks<const D: usize>(
         log::debug!(
             "K_s {k_s}, c_d {c_d}, phi_gel {phi_gel}, eta {eta}, omega {omega:.4e}, realization \
              {replica}: G' = {:.5e} +- {:.1e}, G'' = {:.5e} +- {:.1e}",
-            p.g_storage,
-            p.g_storage_err,
-            p.g_loss,
-            p.g_loss_err
+            fit.g_storage,
+            fit.g_storage_err,
+            fit.g_loss,
+            fit.g_loss_err
         );
         progress.tick(world.rank());
         Ok(Task {
-            fit: Fit {
-                omega,
-                gamma0: s.gamma0,
-                replica,
-                g_storage: p.g_storage,
-                g_loss: p.g_loss,
-                g_storage_err: p.g_storage_err,
-                g_loss_err: p.g_loss_err,
-                cost: model.cost() - c0,
-            },
+            fit,
             mean_bonds_per_gel: *bonds,
             largest_cluster_fraction: *cluster,
             formation_cost,
@@ -737,22 +719,22 @@ pub fn check_sweep_from(case: &Case) -> Result<()> {
     Ok(())
 }
 
-/// The measured curve of the case, checked against the simulated window: at least 2
-/// measured points must fit inside it (under a given omega_scale, or under the best
-/// mapping when it is fitted). Errors name the key to change.
-pub fn check_measured(case: &Case) -> Result<Measured> {
+/// The measured curve of the case, checked against the simulated window, and how many of
+/// its points fit inside it (under a given omega_scale, or under the best mapping when it
+/// is fitted): at least 2. Errors name the key to change.
+pub fn check_measured(case: &Case) -> Result<(Measured, usize)> {
     let c = spec(case)?;
     let omegas = frequencies(saos_spec(case)?)?;
     let measured = Measured::read(Path::new(&c.measured))?;
     let (lo, hi) = omegas
         .iter()
         .fold((f64::MAX, f64::MIN), |a, &w| (a.0.min(w), a.1.max(w)));
-    let (n, key) = match c.omega_scale {
-        Some(s) => (measured.inside(s, lo, hi), "calibrate.omega_scale"),
-        None => (
-            fit::coverage_intervals(&measured.curve().ln_w, (lo.ln(), hi.ln())).0,
-            "saos.omega_max",
-        ),
+    let ln_scale = c.omega_scale.map(f64::ln);
+    let n = fit::coverage(&measured.curve().ln_w, (lo.ln(), hi.ln()), ln_scale).0;
+    let key = if c.omega_scale.is_some() {
+        "calibrate.omega_scale"
+    } else {
+        "saos.omega_max"
     };
     if n < 2 {
         return Err(Error::case(
@@ -775,7 +757,7 @@ pub fn check_measured(case: &Case) -> Result<Measured> {
             ),
         ));
     }
-    Ok(measured)
+    Ok((measured, n))
 }
 
 /// The plan of a calibration (`--check`): sweep size, tasks, time steps, cost.
@@ -866,7 +848,7 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
             total / rate
         ),
     ));
-    let measured = check_measured(case)?;
+    let (measured, covered) = check_measured(case)?;
     let nm = measured.omega.len();
     lines.push((
         "measured".into(),
@@ -880,10 +862,6 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
     let (lo, hi) = omegas
         .iter()
         .fold((f64::MAX, f64::MIN), |a, &w| (a.0.min(w), a.1.max(w)));
-    let covered = match c.omega_scale {
-        Some(s) => measured.inside(s, lo, hi),
-        None => fit::coverage_intervals(&measured.curve().ln_w, (lo.ln(), hi.ln())).0,
-    };
     lines.push((
         "window".into(),
         format!(
@@ -1016,29 +994,29 @@ fn run_dim<const D: usize>(
     // started (`scene::run`), so a refused sweep point stops them all.
     let c = spec(case)?;
     let omegas = frequencies(saos_spec(case)?)?;
-    let measured = check_measured(case)?;
+    let (measured, _) = check_measured(case)?;
     let curve = measured.curve();
     let pairs = sweep(case)?;
     let reps = case.run.replicas;
-    let tasks = match &c.sweep_from {
-        // Validation has read and checked the file on every rank.
-        Some(p) => (world.rank() == 0)
-            .then(|| reuse::read(Path::new(p), &pairs, &omegas, reps))
-            .transpose()?,
-        None => run_tasks::<D>(case, world, &pairs, &omegas)?,
+    // A failure on rank 0 alone (reading `sweep_from`, the fit) reaches every rank through
+    // `share` below, so no rank waits for the others in the collective eta'_p runs.
+    let tasks: Option<Result<Vec<Task>>> = match &c.sweep_from {
+        Some(p) => (world.rank() == 0).then(|| reuse::read(Path::new(p), &pairs, &omegas, reps)),
+        None => run_tasks::<D>(case, world, &pairs, &omegas)?.map(Ok),
     };
-    let analysis = tasks
-        .as_ref()
-        .map(|t| analyse(case, t, &pairs, &omegas, &curve));
-    let analysis = match analysis {
-        Some(Ok(a)) => Some(a),
-        Some(Err(e)) => {
-            share::<Params>(world, Some(Err(e)))?;
-            unreachable!("share returns rank 0's error")
-        }
-        None => None,
-    };
-    let params = share(world, analysis.as_ref().map(|a| Ok(a.params())))?;
+    let analysis = tasks.as_ref().map(|t| {
+        t.as_ref()
+            .map_err(Error::clone)
+            .and_then(|t| analyse(case, t, &pairs, &omegas, &curve))
+    });
+    // Rank 0's choice, or its error, on every rank (the eta'_p runs are collective).
+    let params = share(
+        world,
+        analysis
+            .as_ref()
+            .map(|a| a.as_ref().map(Analysis::params).map_err(Error::clone)),
+    )?;
+    let (analysis, tasks) = (analysis.transpose()?, tasks.transpose()?);
     log::info!("measuring eta'_p of the calibrated network (scene shear, rate {SHEAR_RATE})");
     let eta_p = measure_eta_p(case, world, params, &out.join("eta-p"))?;
     let (Some(a), Some(tasks)) = (analysis, tasks) else {
@@ -1165,7 +1143,8 @@ fn report(
     out: &Path,
 ) -> Result<serde_json::Value> {
     write_sweep(out, &a.sweep)?;
-    reuse::write(out, &sweep(case)?, tasks, omegas.len() * case.run.replicas)?;
+    let pairs: Vec<Params> = a.sweep.iter().map(|q| q.params).collect();
+    reuse::write(out, &pairs, tasks, omegas.len() * case.run.replicas)?;
     let p = a.params();
     let sol = a.best();
     let m = &sol.best;
@@ -1208,6 +1187,7 @@ fn report(
         None => None,
     };
     let jk = a.jackknife.as_ref();
+    let k_range = k_s_range(sol, jk);
     let report = json!({
         "objective": "rms over the measured points inside the simulated window and over G' and \
                       G'' of ln G_model(s_omega omega) - ln(s_G G_measured)",
@@ -1219,7 +1199,7 @@ fn report(
             "error": m.error, "score": m.error,
             "covered": m.covered(), "points": measured.omega.len(),
             "k_s_rel_err": jk.map(|j| j.ln_k_s),
-            "k_s_range": [k_s_range(sol, jk).0, k_s_range(sol, jk).1], "omega_scale_rel_err": jk.map(|j| j.ln_omega_scale),
+            "k_s_range": [k_range.0, k_range.1], "omega_scale_rel_err": jk.map(|j| j.ln_omega_scale),
             "g_scale_rel_err": jk.map(|j| j.ln_g_scale),
             "eta_p_micro": eta_p.map(|e| e.0), "eta_p_micro_err": eta_p.map(|e| e.1),
         },

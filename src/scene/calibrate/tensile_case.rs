@@ -154,18 +154,18 @@ pub fn write_calibrated_tensile(
             src.display()
         );
     }
-    if original.macro_.is_some() {
-        if original.sdpd.eta != c.eta {
+    if original.sdpd.eta != c.eta {
+        if original.macro_.is_some() {
             set(&mut doc, &["sdpd"], "eta", toml_edit::value(c.eta));
+        } else {
+            log::warn!(
+                "{}: the calibrated micro medium has sdpd.eta = {}, but the case has no \
+                 [macro] table, so its [sdpd] is the macro medium as well: sdpd.eta left at {}",
+                src.display(),
+                c.eta,
+                original.sdpd.eta
+            );
         }
-    } else if original.sdpd.eta != c.eta {
-        log::warn!(
-            "{}: the calibrated micro medium has sdpd.eta = {}, but the case has no [macro] \
-             table, so its [sdpd] is the macro medium as well: sdpd.eta left at {}",
-            src.display(),
-            c.eta,
-            original.sdpd.eta
-        );
     }
     let through_beta = original
         .coupling
@@ -175,6 +175,8 @@ pub fn write_calibrated_tensile(
         eta_p_micro: c.eta_p_micro.filter(|_| through_beta),
         ..c.clone()
     };
+    // The case as it must load: the fingerprint and alpha below are the written case's.
+    let mut expect = expected(&original, c);
     if let Some(eta) = c.eta_p_micro {
         set(
             &mut doc,
@@ -182,25 +184,20 @@ pub fn write_calibrated_tensile(
             "eta_p_micro",
             toml_edit::value(eta),
         );
-    }
-    let written = write_and_load(out, header, &doc)?;
-    let mut expect = expected(&original, c);
-    if let (Some(_), Some(fp)) = (c.eta_p_micro, written.network_fingerprint()) {
-        set(
-            &mut doc,
-            &["coupling"],
-            "eta_p_micro_for",
-            toml_edit::value(fp.clone()),
-        );
-        if let Some(cp) = expect.coupling.as_mut() {
+        if let (Some(fp), Some(cp)) = (expect.network_fingerprint(), expect.coupling.as_mut()) {
+            set(
+                &mut doc,
+                &["coupling"],
+                "eta_p_micro_for",
+                toml_edit::value(fp.clone()),
+            );
             cp.eta_p_micro_for = Some(fp);
         }
     }
     // One macro stress unit is the micro one over alpha (pi_macro = alpha tau_m <pi'>, and a
     // linear micro modulus G' acts as alpha G' at the same frequency).
     if let (Some(time), Some(g)) = (c.time_unit, c.g_scale) {
-        let alpha = written.coupling_scaling()?.alpha;
-        let stress = 1.0 / (alpha * g);
+        let stress = 1.0 / (expect.coupling_scaling()?.alpha * g);
         set(&mut doc, &["units"], "time", toml_edit::value(time));
         set(&mut doc, &["units"], "stress", toml_edit::value(stress));
         let u = expect.units.get_or_insert_with(Default::default);
