@@ -1,6 +1,14 @@
 //! One error type for the whole crate: input errors (bad case), numerical stops, I/O.
+//!
+//! On several ranks a failure must end every rank, and be printed once. Two routes do it:
+//! a failure met at an agreement point (a collective that every rank enters, such as the
+//! checkpoint's) is shared, so every rank returns it, the failing one with its own message
+//! and the others with [`Error::Relayed`]; a failure only this rank knows of, met where the
+//! others may be waiting for it, goes through [`local`], which ends the whole job at once.
 
 use std::fmt;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::OnceLock;
 
 /// Why a run could not start or had to stop. Every variant carries a message meant for a
 /// user: what happened, where, and what to change.
@@ -18,6 +26,13 @@ pub enum Error {
     /// The run was asked to stop (SIGTERM/SIGUSR1, e.g. a batch system's time limit) and
     /// stopped cleanly after writing a checkpoint.
     Interrupted(String),
+    /// Another rank failed and printed why; this rank stops with the same exit code.
+    Relayed {
+        /// The failing rank's exit code.
+        code: i32,
+        /// The failing rank (of the world communicator).
+        rank: usize,
+    },
 }
 
 impl Error {
@@ -44,6 +59,22 @@ impl Error {
         }
     }
 
+    /// The same error with `what: ` before its message (where it happened).
+    pub fn context(self, what: &str) -> Self {
+        let add = |m: String| format!("{what}: {m}");
+        match self {
+            Error::Case { key, message } => Error::Case {
+                key,
+                message: add(message),
+            },
+            Error::Numerics(m) => Error::Numerics(add(m)),
+            Error::Io(m) => Error::Io(add(m)),
+            Error::Parallel(m) => Error::Parallel(add(m)),
+            Error::Interrupted(m) => Error::Interrupted(add(m)),
+            relayed @ Error::Relayed { .. } => relayed,
+        }
+    }
+
     /// Process exit code: 2 for bad input, 3 for numerical stops, 4 for I/O and parallel,
     /// 5 for a run interrupted by a signal after its checkpoint was written.
     pub fn exit_code(&self) -> i32 {
@@ -52,6 +83,7 @@ impl Error {
             Error::Numerics(_) => 3,
             Error::Io(_) | Error::Parallel(_) => 4,
             Error::Interrupted(_) => 5,
+            Error::Relayed { code, .. } => *code,
         }
     }
 }
@@ -64,6 +96,9 @@ impl fmt::Display for Error {
             Error::Io(m) => write!(f, "i/o error: {m}"),
             Error::Parallel(m) => write!(f, "parallel error: {m}"),
             Error::Interrupted(m) => write!(f, "interrupted: {m}"),
+            Error::Relayed { rank, .. } => {
+                write!(f, "stopped because rank {rank} failed (it printed why)")
+            }
         }
     }
 }
@@ -74,6 +109,82 @@ impl From<std::io::Error> for Error {
     fn from(e: std::io::Error) -> Self {
         Error::Io(e.to_string())
     }
+}
+
+/// Whether a failure was shared by every rank at an agreement point (then every rank ends
+/// through its normal exit, and nobody waits for a rank that is gone).
+static SHARED: AtomicBool = AtomicBool::new(false);
+
+/// How this process ends the whole job with an exit code, its rank and the number of ranks
+/// (set by the parallel layer).
+static END_JOB: OnceLock<JobEnd> = OnceLock::new();
+
+/// `(end, rank, ranks)`: `end(code)` ends every rank of the job and never returns.
+type JobEnd = (fn(i32) -> !, usize, usize);
+
+/// Record that every rank knows of a failure (called by each agreement point on every rank).
+pub fn mark_shared() {
+    SHARED.store(true, Ordering::Relaxed);
+}
+
+/// Whether every rank knows of the failure this rank is ending with.
+pub fn is_shared() -> bool {
+    SHARED.load(Ordering::Relaxed)
+}
+
+/// Install how a failure ends the job (once, by the parallel layer): `end(code)` ends every
+/// rank and never returns; `rank` is this process's rank of `ranks`.
+pub fn set_end_job(end: fn(i32) -> !, rank: usize, ranks: usize) {
+    let _ = END_JOB.set((end, rank, ranks));
+}
+
+/// Whether this process is one of several ranks.
+fn several() -> bool {
+    END_JOB.get().is_some_and(|&(_, _, ranks)| ranks > 1)
+}
+
+/// A result met where other ranks may wait for this one (a rank-local file, a message no
+/// one else expects): on several ranks an error ends the whole job here, printed once with
+/// this rank, so no rank is left waiting; alone, it is returned as usual.
+pub fn local<T>(r: Result<T>) -> Result<T> {
+    match r {
+        Err(e) if several() && !matches!(e, Error::Relayed { .. }) => end_job(&e),
+        r => r,
+    }
+}
+
+/// End the whole job now, without the usual cleanup, with a failure every rank of a group
+/// shares (each calls this; also alone): the failing rank prints it, `sync` (a barrier of
+/// the group) lets the message out before any rank ends the job, then every rank ends it.
+/// For state the libraries cannot clean up (a parallel HDF5 file whose write failed
+/// crashes HDF5's own cleanup at exit). Without the parallel layer, `e` is returned.
+pub fn end_job_shared(e: Error, sync: impl FnOnce()) -> Error {
+    let Some(&(end, rank, ranks)) = END_JOB.get() else {
+        return e;
+    };
+    print(&e, rank, ranks);
+    sync();
+    end(e.exit_code())
+}
+
+/// Print `e` for the user, with the rank when there are several ([`Error::Relayed`]: not
+/// at all, the failing rank does).
+fn print(e: &Error, rank: usize, ranks: usize) {
+    match (e, ranks) {
+        (Error::Relayed { .. }, _) => {}
+        (_, 1) => eprintln!("error: {e}"),
+        _ => eprintln!("error (rank {rank}): {e}"),
+    }
+}
+
+/// End the whole job now with `e`, printed by this rank ([`Error::Relayed`] silently).
+pub fn end_job(e: &Error) -> ! {
+    let Some(&(end, rank, ranks)) = END_JOB.get() else {
+        eprintln!("error: {e}");
+        std::process::exit(e.exit_code())
+    };
+    print(e, rank, ranks);
+    end(e.exit_code())
 }
 
 /// Crate-wide result.

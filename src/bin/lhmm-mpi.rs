@@ -27,10 +27,7 @@ fn main() {
             init_logger(world.rank());
             let code = match run(&cli, &world) {
                 Ok(()) => 0,
-                Err(e) => {
-                    report(&e, world.rank());
-                    e.exit_code()
-                }
+                Err(e) => end(&e, &world),
             };
             drop(world); // MPI_Finalize before exiting
             code
@@ -82,14 +79,31 @@ fn run(cli: &Cli, world: &World) -> Result<()> {
     scene::run(&case, &opts, world)
 }
 
-/// Input errors are detected identically on every rank, so only rank 0 reports them;
-/// other errors may be local to a rank, so every rank reports those.
-fn report(e: &Error, rank: usize) {
-    match (e, rank) {
-        (_, 0) => eprintln!("error: {e}"),
-        (Error::Case { .. }, _) => {}
+/// The exit code of a failed run, its message printed once. Input errors are found alike
+/// on every rank, and a stop on a signal is decided together: rank 0 prints them. A failure
+/// shared at an agreement point is printed by the failing rank only (the others hold
+/// [`Error::Relayed`]). Two kinds end the job at once instead of through MPI_Finalize: a
+/// failure no other rank knows of (the others may wait for this rank for ever), and any
+/// I/O failure (exit 4): after a failed write HDF5's own cleanup at MPI_Finalize can crash
+/// (exit 139 instead of 4).
+fn end(e: &Error, world: &World) -> i32 {
+    let (rank, alone) = (world.rank(), world.size() == 1);
+    let agreed = matches!(e, Error::Case { .. } | Error::Interrupted(_));
+    let shared = agreed || alone || lhmm::error::is_shared();
+    match (e.exit_code(), shared) {
+        (4, true) => {
+            lhmm::error::end_job_shared(e.clone(), || world.barrier());
+        }
+        (_, false) => lhmm::error::end_job(e),
+        _ => {}
+    }
+    match e {
+        _ if agreed && rank != 0 => {}
+        Error::Relayed { .. } => {}
+        _ if agreed || alone => eprintln!("error: {e}"),
         _ => eprintln!("error (rank {rank}): {e}"),
     }
+    e.exit_code()
 }
 
 /// Log to stderr at `info` unless RUST_LOG says otherwise; each line starts `[rN LEVEL]`.

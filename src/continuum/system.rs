@@ -654,6 +654,7 @@ impl<const D: usize> ContinuumSystem<D> {
     /// (the failing ranks with their own message).
     pub fn agree(&self, local: Result<()>) -> Result<()> {
         if self.comm.any(local.is_err()) {
+            crate::error::mark_shared();
             local?;
             return Err(Error::numerics(format!(
                 "continuum: stopped at t = {} because another macro rank failed (its message \

@@ -20,8 +20,13 @@ pub enum Outcome {
     Go,
     /// The run ended normally.
     Stop,
-    /// Someone failed; stop.
-    Failed,
+    /// Someone failed; stop. `rank` failed with exit `code` and printed why.
+    Failed {
+        /// The failing rank's exit code.
+        code: i32,
+        /// The failing rank.
+        rank: usize,
+    },
     /// Write checkpoint (macro step) collectively, then go on.
     Checkpoint(u64),
 }
@@ -31,11 +36,12 @@ impl Outcome {
     /// checkpoint.
     pub fn of(requests: &[Vec<f64>]) -> Self {
         let status = |r: &Vec<f64>| r.first().copied().unwrap_or(FAILED);
-        if requests
+        if let Some(r) = requests
             .iter()
-            .any(|r| ![GO, STOP, CHECKPOINT].contains(&status(r)))
+            .find(|r| ![GO, STOP, CHECKPOINT].contains(&status(r)))
         {
-            Outcome::Failed
+            let (code, rank) = failed_by(r);
+            Outcome::Failed { code, rank }
         } else if requests.iter().any(|r| status(r) == STOP) {
             Outcome::Stop
         } else if let Some(r) = requests.iter().find(|r| status(r) == CHECKPOINT) {
@@ -44,6 +50,18 @@ impl Outcome {
             Outcome::Go
         }
     }
+}
+
+/// A [`FAILED`] message: `[FAILED, exit code, failing rank]`.
+pub fn failed_message(code: i32, rank: usize) -> Vec<f64> {
+    vec![FAILED, f64::from(code), rank as f64]
+}
+
+/// The exit code and the failing rank of a [`FAILED`] message (4 and rank 0 if it lacks
+/// them).
+pub fn failed_by(msg: &[f64]) -> (i32, usize) {
+    let code = msg.get(1).map_or(4, |&c| c as i32);
+    (code, msg.get(2).map_or(0, |&r| r as usize))
 }
 
 /// Pack a request: status and one (id, gradient) record per micro simulation.
@@ -173,11 +191,12 @@ impl<const D: usize> MicroBatch<D> {
         let outcome = Outcome::of(&requests);
         if outcome != Outcome::Go || self.failed.is_some() {
             let reply = match (&self.failed, outcome) {
-                (Some(_), _) | (None, Outcome::Failed) => FAILED,
-                (None, Outcome::Stop) => STOP,
-                (None, _) => CHECKPOINT,
+                (Some(e), _) => failed_message(e.exit_code(), self.rank),
+                (None, Outcome::Failed { code, rank }) => failed_message(code, rank),
+                (None, Outcome::Stop) => vec![STOP],
+                (None, _) => vec![CHECKPOINT],
             };
-            return (vec![vec![reply]; requests.len()], outcome);
+            return (vec![reply; requests.len()], outcome);
         }
         let start = Instant::now();
         let mut replies = Vec::with_capacity(requests.len());
@@ -193,12 +212,10 @@ impl<const D: usize> MicroBatch<D> {
                         out.push(broken);
                     }
                     Err(e) => {
-                        let e = Error::numerics(format!(
-                            "micro simulation of macro particle {id} on rank {} at t = {time:.6}: {e}",
-                            self.rank
-                        ));
-                        log::error!("{e}");
-                        self.failed = Some(e);
+                        // Printed once, when this rank ends; its kind (and exit code) kept.
+                        self.failed = Some(e.context(&format!(
+                            "micro simulation of macro particle {id} at t = {time:.6}"
+                        )));
                         break;
                     }
                 }
@@ -209,8 +226,9 @@ impl<const D: usize> MicroBatch<D> {
             replies.push(out);
         }
         self.busy_seconds += start.elapsed().as_secs_f64();
-        if self.failed.is_some() {
-            return (vec![vec![FAILED]; requests.len()], Outcome::Go);
+        if let Some(e) = &self.failed {
+            let reply = failed_message(e.exit_code(), self.rank);
+            return (vec![reply; requests.len()], Outcome::Go);
         }
         let cost = self.run_cost() as f64;
         replies.iter_mut().for_each(|r| r[1] = cost);

@@ -5,7 +5,8 @@
 //! on every rank; [`Coupler::finish`] ends the run for the workers (normally or because a
 //! macro rank failed), so no rank is left waiting.
 
-use super::batch::{pack_request, unpack_reply, Answer, MicroBatch, Outcome};
+use super::batch::Outcome;
+use super::batch::{failed_by, failed_message, pack_request, unpack_reply, Answer, MicroBatch};
 use super::placement::Placement;
 use super::transport::{CouplingTransport, CHECKPOINT, FAILED, GO, SIGNALLED, STOP};
 use crate::micro::cell::Matrix;
@@ -191,28 +192,36 @@ impl<const D: usize> Coupler<D> {
         self.time += self.span;
         self.intervals += 1;
         let mut answers = Vec::with_capacity(grads.len());
-        let mut failed = Vec::new();
         let replies = replies.unwrap_or_default();
         self.worker_costs.resize(replies.len(), 0);
         for (w, rep) in replies.iter().enumerate() {
             let (status, cost, a) = unpack_reply::<D>(rep);
             self.worker_costs[w] = cost;
-            if status == SIGNALLED {
-                self.signalled = true;
-            } else if status != GO {
-                failed.push(w);
-            }
+            self.signalled |= status == SIGNALLED;
             answers.extend(a);
         }
-        if !failed.is_empty() {
-            return Err(Error::numerics(format!(
-                "micro simulation(s) on rank(s) {failed:?} failed at t = {} (their messages \
-                 are above); the run stops",
-                self.time - self.span
-            )));
-        }
+        self.check_replies(&replies, &[GO, SIGNALLED])?;
         answers.sort_by_key(|a| a.id);
         Ok(answers)
+    }
+
+    /// An error if a worker's reply has a status other than `ok`: the lowest failing
+    /// worker's own error on that rank, [`Error::Relayed`] naming it on the others (every
+    /// macro rank sees every reply, and the workers hear of it from [`Self::finish`]).
+    fn check_replies(&self, replies: &[Vec<f64>], ok: &[f64]) -> Result<()> {
+        let Some((w, rep)) = replies
+            .iter()
+            .enumerate()
+            .find(|(_, r)| !ok.contains(&r.first().copied().unwrap_or(FAILED)))
+        else {
+            return Ok(());
+        };
+        crate::error::mark_shared();
+        let (code, _) = failed_by(rep);
+        match self.batch.failure() {
+            Some(e) if w == self.transport.rank() => Err(e.clone()),
+            _ => Err(Error::Relayed { code, rank: w }),
+        }
     }
 
     /// Macro ranks: ask every worker to write its part of the checkpoint of macro step
@@ -221,28 +230,20 @@ impl<const D: usize> Coupler<D> {
     pub fn begin_checkpoint(&mut self, step: u64) -> Result<()> {
         let outgoing = vec![vec![CHECKPOINT, step as f64]; self.transport.workers()];
         let (replies, _) = self.interval(Some(outgoing));
-        let failed: Vec<usize> = replies
-            .unwrap_or_default()
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.first() != Some(&CHECKPOINT))
-            .map(|(w, _)| w)
-            .collect();
-        if !failed.is_empty() {
-            return Err(Error::numerics(format!(
-                "micro simulation(s) on rank(s) {failed:?} failed before the checkpoint at                  t = {} (their messages are above)",
-                self.time
-            )));
-        }
-        Ok(())
+        self.check_replies(&replies.unwrap_or_default(), &[CHECKPOINT])
     }
 
     /// Worker-only ranks: serve intervals until the macro group ends the run, calling
     /// `checkpoint(step, self)` whenever the macro ranks write a checkpoint.
+    ///
+    /// A worker leaves only when the macro group says so: a checkpoint that failed (on every
+    /// rank, as its writing agrees) is kept until then, since the macro ranks still end the
+    /// run through [`Self::finish`] and would otherwise wait for this rank for ever.
     pub fn serve_until_stop(
         &mut self,
         checkpoint: &mut dyn FnMut(u64, &Self) -> Result<()>,
     ) -> Result<()> {
+        let mut failed_checkpoint = None;
         loop {
             let (_, outcome) = self.interval(None);
             match outcome {
@@ -250,27 +251,38 @@ impl<const D: usize> Coupler<D> {
                     self.time += self.span;
                     self.intervals += 1;
                 }
-                Outcome::Checkpoint(step) => checkpoint(step, self)?,
+                Outcome::Checkpoint(step) => {
+                    if let Err(e) = checkpoint(step, self) {
+                        failed_checkpoint.get_or_insert(e);
+                    }
+                }
                 Outcome::Stop => break,
-                Outcome::Failed => {
-                    return Err(self.batch.failure().cloned().unwrap_or_else(|| {
-                        Error::numerics(
-                            "stopped because another rank failed (its message is above)",
-                        )
-                    }))
+                Outcome::Failed { code, rank } => {
+                    // Printed once: by `rank`, the lowest that failed.
+                    crate::error::mark_shared();
+                    let own = failed_checkpoint.or_else(|| self.batch.failure().cloned());
+                    return Err(match own {
+                        Some(e) if rank == self.transport.rank() => e,
+                        _ => Error::Relayed { code, rank },
+                    });
                 }
             }
         }
-        match self.batch.failure() {
-            Some(e) => Err(e.clone()),
+        match failed_checkpoint.or_else(|| self.batch.failure().cloned()) {
+            Some(e) => Err(e),
             None => Ok(()),
         }
     }
 
-    /// Macro ranks: end the run for every worker, `ok` or after a failure.
-    pub fn finish(&mut self, ok: bool) {
-        let status = if ok { STOP } else { FAILED };
-        let outgoing = vec![vec![status]; self.transport.workers()];
+    /// Macro ranks: end the run for every worker, normally (`Ok`) or after `failure`.
+    pub fn finish(&mut self, failure: std::result::Result<(), &Error>) {
+        let me = self.transport.rank();
+        let msg = match failure {
+            Ok(()) => vec![STOP],
+            Err(Error::Relayed { code, rank }) => failed_message(*code, *rank),
+            Err(e) => failed_message(e.exit_code(), me),
+        };
+        let outgoing = vec![msg; self.transport.workers()];
         self.interval(Some(outgoing));
     }
 }

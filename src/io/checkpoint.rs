@@ -20,7 +20,7 @@
 use super::h5::{fnv1a, ParallelFile, Reader};
 use crate::{Error, Result};
 use mpi::topology::{Communicator, SimpleCommunicator};
-use mpi::traits::{CommunicatorCollectives, Root};
+use mpi::traits::Root;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -231,23 +231,7 @@ fn broadcast_string(comm: &SimpleCommunicator, s: &str) -> String {
     String::from_utf8_lossy(&buf).into_owned()
 }
 
-/// Whether every rank of `comm` succeeded; a failure on any rank is an error on all (the
-/// failing ranks with their own message).
-pub fn agree(comm: &SimpleCommunicator, local: Result<()>) -> Result<()> {
-    let mut bad = 0i32;
-    comm.all_reduce_into(
-        &i32::from(local.is_err()),
-        &mut bad,
-        mpi::collective::SystemOperation::max(),
-    );
-    local?;
-    if bad != 0 {
-        return Err(Error::Io(
-            "writing the checkpoint failed on another rank (its message is above)".into(),
-        ));
-    }
-    Ok(())
-}
+pub use super::h5::agree;
 
 /// Write one checkpoint collectively over `comm` (every rank passes its own `part`; rank 0
 /// the header). Returns the final path.
@@ -280,6 +264,7 @@ pub fn write(
     agree(comm, written)?;
     let renamed = if comm.rank() == 0 {
         (|| -> Result<()> {
+            super::fault::check("checkpoint-rename", &path)?;
             // The data are on disk before the name says so.
             std::fs::File::open(&tmp)?.sync_all()?;
             std::fs::rename(&tmp, &path)?;
@@ -289,12 +274,7 @@ pub fn write(
             store.prune();
             Ok(())
         })()
-        .map_err(|e| {
-            Error::Io(format!(
-                "cannot finish checkpoint `{}`: {e}",
-                path.display()
-            ))
-        })
+        .map_err(|e| e.context(&format!("cannot finish checkpoint `{}`", path.display())))
     } else {
         Ok(())
     };

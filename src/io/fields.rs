@@ -329,8 +329,19 @@ impl FieldSeries {
 
     /// Write the next snapshot at `time` (points and one value, vector or tensor per point
     /// for each field; `attrs` become file attributes beside `time`) and rewrite the XDMF
-    /// index. Returns the file name of the snapshot.
+    /// index. Returns the file name of the snapshot. Only this rank writes it, so a failure
+    /// ends the job here ([`crate::error::local`]).
     pub fn write(
+        &mut self,
+        time: f64,
+        attrs: &[(&str, f64)],
+        points: &[[f64; 3]],
+        fields: &[VtkField],
+    ) -> Result<String> {
+        crate::error::local(self.try_write(time, attrs, points, fields))
+    }
+
+    fn try_write(
         &mut self,
         time: f64,
         attrs: &[(&str, f64)],
@@ -339,6 +350,7 @@ impl FieldSeries {
     ) -> Result<String> {
         let n = points.len();
         let file = format!("{}-{:04}.h5", self.stem, self.steps.len());
+        super::fault::check("field-snapshot", &self.dir.join(&file))?;
         let h5 = H5::create(&self.dir.join(&file))?;
         h5.attr("time", time)?;
         for (name, v) in attrs {
@@ -482,13 +494,15 @@ impl BoxSeries {
     }
 
     /// Write the next snapshot of the box at (macro) `time` and rewrite the XDMF index.
-    /// Returns the file name.
+    /// Returns the file name. (A failure reaches the macro ranks as the worker's failure in
+    /// the coupling interval, so every rank stops.)
     pub fn write<const D: usize>(&mut self, time: f64, snap: &BoxSnapshot<D>) -> Result<String> {
         let n = snap.positions.len();
         let m = snap.bonds.len();
         assert_eq!(snap.kind.len(), n, "one kind per particle");
         assert_eq!(snap.velocity.len(), n, "one velocity per particle");
         let file = format!("{}-{:04}.h5", self.stem, self.steps.len());
+        super::fault::check("micro-box", &self.dir.join(&file))?;
         let h5 = H5::create(&self.dir.join(&file))?;
         h5.attr("time", time)?;
         h5.attr("micro_time", snap.time)?;

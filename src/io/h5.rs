@@ -46,11 +46,70 @@ pub fn unlocked(
     fapl.file_locking(false)
 }
 
+/// How long a failing rank waits at an agreement for the others before it ends the job
+/// itself: they are then stuck in a collective it has left (inside the MPI-IO layer), and
+/// would wait for ever. Healthy ranks never time out; this only bounds a hang.
+const AGREE_PATIENCE: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// Whether every rank of `comm` succeeded. A failure on any rank is an error on all: the
+/// lowest failing rank (of the world) keeps its own error, every other rank returns
+/// [`Error::Relayed`] naming it, so the message is printed once. Collective.
+pub fn agree(comm: &SimpleCommunicator, local: Result<()>) -> Result<()> {
+    let me = SimpleCommunicator::world().rank() as i64;
+    // rank * 16 + exit code: the minimum names the lowest failing rank and its code.
+    let mine = match &local {
+        Ok(()) => i64::MAX,
+        Err(e) => me * 16 + i64::from(e.exit_code()),
+    };
+    let first = all_min(comm, mine, local.as_ref().err());
+    if first == i64::MAX {
+        return Ok(());
+    }
+    crate::error::mark_shared();
+    let (rank, code) = ((first / 16) as usize, (first % 16) as i32);
+    match local {
+        Err(e) if rank == me as usize => Err(e),
+        Err(e) => {
+            log::debug!("also failed on this rank (rank {rank} reports first): {e}");
+            Err(Error::Relayed { code, rank })
+        }
+        Ok(()) => Err(Error::Relayed { code, rank }),
+    }
+}
+
+/// The minimum of `mine` over `comm`. A rank that failed (`err`) waits at most
+/// [`AGREE_PATIENCE`] for the others, then ends the job with its error. (Every rank uses
+/// the nonblocking reduction: a blocking one would not match it.)
+fn all_min(comm: &SimpleCommunicator, mine: i64, err: Option<&Error>) -> i64 {
+    let mut first = i64::MAX;
+    let start = std::time::Instant::now();
+    mpi::request::scope(|scope| {
+        let op = mpi::collective::SystemOperation::min();
+        let mut req = comm.immediate_all_reduce_into(scope, &mine, &mut first, op);
+        let Some(err) = err else {
+            req.wait_without_status();
+            return;
+        };
+        loop {
+            match req.test() {
+                Ok(_) => break,
+                Err(r) if start.elapsed() < AGREE_PATIENCE => req = r,
+                Err(_) => crate::error::end_job(err),
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    });
+    first
+}
+
 fn h5err(path: &Path, what: &str, e: impl std::fmt::Display) -> Error {
     Error::Io(format!("checkpoint `{}`: {what}: {e}", path.display()))
 }
 
-/// A file being written collectively by every rank of a communicator.
+/// A file being written collectively by every rank of a communicator. Every collective
+/// call is followed by an agreement, so a call that failed on one rank (a full disk) fails
+/// on all at the same call: no rank goes on to the next collective while another has left
+/// (which hangs every rank), and all close the file together.
 pub struct ParallelFile<'c> {
     file: hdf5::File,
     comm: &'c SimpleCommunicator,
@@ -63,42 +122,60 @@ impl<'c> ParallelFile<'c> {
         let file = hdf5::File::with_options()
             .with_fapl(|p| unlocked(p).mpio(comm.as_raw(), None))
             .create(path)
-            .map_err(|e| h5err(path, "cannot create", e))?;
+            .map_err(|e| h5err(path, "cannot create", e));
+        agree(comm, file.as_ref().map(|_| ()).map_err(Error::clone))?;
         Ok(ParallelFile {
-            file,
+            file: file?,
             comm,
             path: path.to_path_buf(),
         })
     }
 
+    /// `r`, the outcome of one collective call on this rank, agreed by every rank. After a
+    /// failure HDF5 cannot close a parallel file reliably (its ranks part ways inside the
+    /// close, one truncating, one flushing, and wait for each other for ever), so on
+    /// several ranks the job ends here, the failing rank's message printed first.
+    fn agreed<T>(&self, r: Result<T>) -> Result<T> {
+        match agree(self.comm, r.as_ref().map(|_| ()).map_err(Error::clone)) {
+            Ok(()) => r,
+            Err(e) => Err(crate::error::end_job_shared(e, || self.comm.barrier())),
+        }
+    }
+
     /// Create group `name` (collective).
     pub fn group(&self, name: &str) -> Result<()> {
-        self.file
-            .create_group(name)
-            .map(|_| ())
-            .map_err(|e| h5err(&self.path, &format!("cannot create group {name}"), e))
+        self.agreed(
+            self.file
+                .create_group(name)
+                .map(|_| ())
+                .map_err(|e| h5err(&self.path, &format!("cannot create group {name}"), e)),
+        )
     }
 
     /// A string attribute of the root (collective; the same value on every rank).
     pub fn attr_str(&self, name: &str, value: &str) -> Result<()> {
         let v = VarLenUnicode::from_str(value)
             .map_err(|e| h5err(&self.path, &format!("attribute {name}"), e))?;
-        self.file
-            .new_attr::<VarLenUnicode>()
-            .shape(())
-            .create(name)
-            .and_then(|a| a.write_scalar(&v))
-            .map_err(|e| h5err(&self.path, &format!("cannot write attribute {name}"), e))
+        self.agreed(
+            self.file
+                .new_attr::<VarLenUnicode>()
+                .shape(())
+                .create(name)
+                .and_then(|a| a.write_scalar(&v))
+                .map_err(|e| h5err(&self.path, &format!("cannot write attribute {name}"), e)),
+        )
     }
 
     /// A scalar attribute of the root (collective; the same value on every rank).
     pub fn attr<T: H5Type>(&self, name: &str, value: T) -> Result<()> {
-        self.file
-            .new_attr::<T>()
-            .shape(())
-            .create(name)
-            .and_then(|a| a.write_scalar(&value))
-            .map_err(|e| h5err(&self.path, &format!("cannot write attribute {name}"), e))
+        self.agreed(
+            self.file
+                .new_attr::<T>()
+                .shape(())
+                .create(name)
+                .and_then(|a| a.write_scalar(&value))
+                .map_err(|e| h5err(&self.path, &format!("cannot write attribute {name}"), e)),
+        )
     }
 
     /// Write the one-dimensional dataset `name` as the concatenation of every rank's `local`
@@ -129,18 +206,20 @@ impl<'c> ParallelFile<'c> {
         use hdf5_sys::h5p::{H5FD_mpio_xfer_t, H5Pclose, H5Pcreate, H5Pset_dxpl_mpio};
         use hdf5_sys::h5s::{H5S_seloper_t, H5Sclose, H5Screate_simple, H5Sselect_hyperslab};
         use hdf5_sys::h5s::{H5Sselect_all, H5Sselect_none};
-        let ds = self
-            .file
-            .new_dataset::<T>()
-            .obj_track_times(false)
-            .shape(total)
-            .create(name)
-            .map_err(|e| h5err(&self.path, &format!("cannot create dataset {name}"), e))?;
+        let ds = self.agreed(
+            self.file
+                .new_dataset::<T>()
+                .obj_track_times(false)
+                .shape(total)
+                .create(name)
+                .map_err(|e| h5err(&self.path, &format!("cannot create dataset {name}"), e)),
+        )?;
         if total == 0 {
             return Ok(());
         }
-        let dtype =
-            hdf5::Datatype::from_type::<T>().map_err(|e| h5err(&self.path, "datatype", e))?;
+        let dtype = self.agreed(
+            hdf5::Datatype::from_type::<T>().map_err(|e| h5err(&self.path, "datatype", e)),
+        )?;
         let status = hdf5::sync::sync(|| unsafe {
             let dxpl = H5Pcreate(*hdf5::globals::H5P_DATASET_XFER);
             let mut ok =
@@ -177,23 +256,25 @@ impl<'c> ParallelFile<'c> {
             H5Pclose(dxpl);
             ok
         });
-        if status {
-            Ok(())
-        } else {
-            Err(h5err(
+        let written = match status {
+            true => super::fault::check("checkpoint-write", &self.path),
+            false => Err(h5err(
                 &self.path,
                 &format!("collective write of {name} failed"),
                 "H5Dwrite",
-            ))
-        }
+            )),
+        };
+        self.agreed(written)
     }
 
     /// Close the file (collective: every rank's data reach the file).
     pub fn close(self) -> Result<()> {
-        let path = self.path.clone();
-        self.file
+        let (path, comm) = (self.path.clone(), self.comm);
+        let closed = self
+            .file
             .close()
-            .map_err(|e| h5err(&path, "cannot close", e))
+            .map_err(|e| h5err(&path, "cannot close", e));
+        agree(comm, closed)
     }
 }
 

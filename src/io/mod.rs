@@ -9,6 +9,7 @@
 pub mod case;
 pub mod checkpoint;
 pub mod cli;
+pub mod fault;
 pub mod fields;
 pub mod h5;
 pub mod measured;

@@ -21,10 +21,11 @@ pub struct Csv {
 impl Csv {
     /// Create (truncate) `path` and write the header.
     pub fn create(path: &Path, header: &[&str]) -> Result<Self> {
-        let f = File::create(path)
-            .map_err(|e| Error::Io(format!("cannot create `{}`: {e}", path.display())))?;
+        let cannot =
+            |e: std::io::Error| Error::Io(format!("cannot create `{}`: {e}", path.display()));
+        let f = crate::error::local(File::create(path).map_err(cannot))?;
         let mut w = BufWriter::new(f);
-        writeln!(w, "{}", header.join(","))?;
+        crate::error::local(writeln!(w, "{}", header.join(",")).map_err(cannot))?;
         Ok(Csv {
             path: path.to_path_buf(),
             w,
@@ -38,8 +39,13 @@ impl Csv {
         self.row_values(values, None)
     }
 
-    /// One row of `values`, then the text column `label` if any.
+    /// One row of `values`, then the text column `label` if any. Only this rank writes the
+    /// table, so a failure ends the job here ([`crate::error::local`]).
     fn row_values(&mut self, values: &[f64], label: Option<&str>) -> Result<()> {
+        crate::error::local(self.try_row(values, label))
+    }
+
+    fn try_row(&mut self, values: &[f64], label: Option<&str>) -> Result<()> {
         debug_assert_eq!(values.len() + label.is_some() as usize, self.columns);
         if let Some(k) = values.iter().position(|v| !v.is_finite()) {
             return Err(Error::numerics(format!(
@@ -49,15 +55,21 @@ impl Csv {
                 self.path.display()
             )));
         }
+        super::fault::check("csv-row", &self.path)?;
         let line: Vec<String> = values.iter().map(|v| format!("{v}")).collect();
-        match label {
-            Some(text) => writeln!(self.w, "{},{text}", line.join(","))?,
-            None => writeln!(self.w, "{}", line.join(","))?,
-        }
+        let written = match label {
+            Some(text) => writeln!(self.w, "{},{text}", line.join(",")),
+            None => writeln!(self.w, "{}", line.join(",")),
+        };
+        written.map_err(|e| self.failed(e))?;
         if self.last_flush.elapsed() > FLUSH_EVERY {
             self.flush()?;
         }
         Ok(())
+    }
+
+    fn failed(&self, e: std::io::Error) -> Error {
+        Error::Io(format!("cannot write `{}`: {e}", self.path.display()))
     }
 
     /// Append one row of `values` and a last, text column `label` (a name without commas).
@@ -68,9 +80,9 @@ impl Csv {
 
     /// Flush buffered rows to disk.
     pub fn flush(&mut self) -> Result<()> {
-        self.w.flush()?;
+        let flushed = self.w.flush().map_err(|e| self.failed(e));
         self.last_flush = Instant::now();
-        Ok(())
+        crate::error::local(flushed)
     }
 }
 

@@ -11,11 +11,21 @@ pub struct World {
     universe: mpi::environment::Universe,
 }
 
-/// Initialise MPI (works without mpirun as a singleton of size 1).
+/// Initialise MPI (works without mpirun as a singleton of size 1). A failure only one rank
+/// knows of (on several ranks), or one the libraries cannot clean up after, ends the job
+/// through [`end_job`].
 pub fn init() -> Result<World> {
-    mpi::initialize()
+    let world = mpi::initialize()
         .map(|universe| World { universe })
-        .ok_or_else(|| Error::Parallel("MPI was already initialised in this process".into()))
+        .ok_or_else(|| Error::Parallel("MPI was already initialised in this process".into()))?;
+    crate::error::set_end_job(end_job, world.rank(), world.size());
+    Ok(world)
+}
+
+/// End every rank of the job with exit `code` (MPI_Abort: ranks blocked in a collective or
+/// a receive are ended too).
+fn end_job(code: i32) -> ! {
+    mpi::topology::SimpleCommunicator::world().abort(code)
 }
 
 impl World {
@@ -81,6 +91,12 @@ impl World {
             .collect()
     }
 
+    /// Wait until every rank is here.
+    pub fn barrier(&self) {
+        use mpi::collective::CommunicatorCollectives;
+        self.comm().barrier();
+    }
+
     /// Broadcast a status code from rank 0 to every rank.
     pub fn broadcast_status(&self, status: i32) -> i32 {
         use mpi::collective::Root;
@@ -135,6 +151,9 @@ where
         results = Some(out.into_iter().map(|(_, v)| v).collect());
     }
     let status = world.broadcast_status(status);
+    if status != 0 || local_err.is_some() {
+        crate::error::mark_shared();
+    }
     if let Some(e) = local_err {
         return Err(e);
     }

@@ -159,7 +159,7 @@ fn run_coupled<const D: usize>(
     let mut s = match build::<D>(p, comm) {
         Ok(s) => s,
         Err(e) => {
-            coupler.finish(false);
+            coupler.finish(Err(&e));
             return Err(e);
         }
     };

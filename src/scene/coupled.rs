@@ -749,7 +749,7 @@ pub fn drive<const D: usize>(
     mut sample: impl FnMut(&ContinuumSystem<D>) -> Result<()>,
 ) -> Result<MacroRun> {
     let r = drive_inner(sys, coupler, times, safety, progress, &mut sample);
-    coupler.finish(r.is_ok());
+    coupler.finish(r.as_ref().map(|_| ()));
     r
 }
 

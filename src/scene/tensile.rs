@@ -279,7 +279,10 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
     let source_noise = source.noise_summary();
     // A stop on a signal is a clean end for the workers.
     let clean = r.is_ok() || matches!(r, Err(crate::Error::Interrupted(_)));
-    coupler.finish(clean);
+    coupler.finish(match &r {
+        Err(e) if !clean => Err(e),
+        _ => Ok(()),
+    });
     // The workers report after a clean end only.
     let report = match clean {
         true => coupled::micro_report(world, &coupler, tau_m, out, &regions)?,
