@@ -3,7 +3,7 @@
 
 mod common;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -1217,4 +1217,638 @@ fn unknown_key_in_units() {
 fn bad_unit_from_the_command_line() {
     let out = run_case(BASE, &["--set", "units.length=-1e-3"]);
     assert_rejected(&out, &["units.length", "finite and > 0"]);
+}
+
+// ---------------------------------------------------------------------------------------
+// Hostile inputs of issue 18 (saved networks, sizes and step counts, case files,
+// `--check --restart`): one table, every row run, every failing row reported.
+// ---------------------------------------------------------------------------------------
+
+/// An equilibrium box whose dt the code picks (no `time.dt`), run to `t_end`.
+const AUTO_DT: &str = r#"scene = "equilibrium"
+dim = 2
+[box]
+cells = [8, 8]
+[time]
+t_end = 10.0
+"#;
+
+/// [`SAOS`] with a log range of frequencies.
+const SAOS_RANGE: &str = r#"scene = "saos"
+dim = 2
+[box]
+cells = [8, 8]
+[time]
+dt = 0.01
+[micro]
+model = "oldroyd_b"
+[micro.oldroyd_b]
+eta_p = 1.0
+lambda = 1.0
+[saos]
+omega_min = 0.1
+omega_max = 1.0
+n_omega = 3
+"#;
+
+/// SAOS of the network [`FORM`] makes; the network rows load an edited realization.
+const SAOS_NETWORK: &str = r#"scene = "saos"
+dim = 2
+[box]
+cells = [8, 8]
+[micro]
+model = "network"
+[micro.network]
+phi_gel = 0.5
+c_d = 4
+k_s = 10.0
+r_c = 1.5
+[saos]
+omegas = [1.0]
+"#;
+
+/// What a row gives the binary (always with `--check`).
+enum Input {
+    /// Case text and extra arguments.
+    Case(&'static str, &'static [&'static str]),
+    /// [`SAOS_NETWORK`] loading the realization [`FORM`] saved, after `;`-separated edits
+    /// `words.NAME=JSON` or `reals.NAME[K]=JSON` (JSON has no NaN: `null` is what a NaN
+    /// saves as), or `missing` (no file), `garbage` (not JSON).
+    Network(&'static str),
+    /// A case file: `missing`, `non-utf8`, `oversized` (16 MiB + 1), `directory`, or a path.
+    CaseFile(&'static str),
+    /// [`TENSILE`] with `--out` a copy of a run's output after an edit of its checkpoints
+    /// (`none`, `empty`: no checkpoints, `corrupt-newest`, `corrupt-all`: a flipped value
+    /// of macro/records), with extra arguments (`{dir}` is the copy).
+    Restart(&'static str, &'static [&'static str]),
+}
+
+/// What is tried, the input, the exit code it must give, what its message must name:
+/// `{file}` the edited saved network or case file, `{newest}`, `{older}` the two newest
+/// checkpoints' names. No row may panic (exit code 101).
+const HOSTILE: &[(&str, Input, i32, &[&str])] = &[
+    // Saved networks (`micro.network.load`): validated completely before use.
+    (
+        "bond index out of range",
+        Input::Network("words.bond_i[0]=100000"),
+        2,
+        &[
+            "micro.network.load",
+            "{file}",
+            "bond 0",
+            "100000",
+            "only 64",
+        ],
+    ),
+    (
+        "bond index beyond u32",
+        Input::Network("words.bond_i[0]=4294967297"),
+        2,
+        &["micro.network.load", "{file}", "4294967297"],
+    ),
+    (
+        "bond_i and bond_j of different lengths",
+        Input::Network("words.bond_j=[1]"),
+        2,
+        &[
+            "micro.network.load",
+            "{file}",
+            "`bond_i` has",
+            "`bond_j` 1;",
+        ],
+    ),
+    (
+        "a particle bonded to itself",
+        Input::Network("words.bond_i=[3];words.bond_j=[3];words.bond_tally=[1,0]"),
+        2,
+        &["micro.network.load", "{file}", "bond 0 (3-3)", "itself"],
+    ),
+    (
+        "inconsistent bond tally",
+        Input::Network("words.bond_tally=[0,0]"),
+        2,
+        &["micro.network.load", "{file}", "bond_tally"],
+    ),
+    (
+        "zero cell",
+        Input::Network("reals.cell=[0,0,0,0]"),
+        2,
+        &["micro.network.load", "{file}", "`cell`", "invertible"],
+    ),
+    (
+        "cell thinner than two cutoffs",
+        Input::Network("reals.cell=[1,0,0,1]"),
+        2,
+        &["micro.network.load", "{file}", "two cutoffs"],
+    ),
+    (
+        "NaN cell",
+        Input::Network("reals.cell[0]=null"),
+        2,
+        &["micro.network.load", "{file}", "not a saved model state"],
+    ),
+    (
+        "empty rng",
+        Input::Network("words.rng=[]"),
+        2,
+        &[
+            "micro.network.load",
+            "{file}",
+            "`rng` has 0 values, expected 4",
+        ],
+    ),
+    (
+        "all-zero rng",
+        Input::Network("words.rng=[0,0,0,0]"),
+        2,
+        &["micro.network.load", "{file}", "`rng` is all zero"],
+    ),
+    (
+        "NaN position",
+        Input::Network("reals.pos[3]=null"),
+        2,
+        &["micro.network.load", "{file}", "not a saved model state"],
+    ),
+    (
+        "position far outside the cell",
+        Input::Network("reals.pos[3]=1e300"),
+        2,
+        &["micro.network.load", "{file}", "particle 1", "one cell"],
+    ),
+    (
+        "positions of another particle count",
+        Input::Network("reals.pos=[0.5,0.5]"),
+        2,
+        &[
+            "micro.network.load",
+            "{file}",
+            "`pos` has 2 values, expected 128",
+        ],
+    ),
+    (
+        "short clock",
+        Input::Network("reals.clock=[0]"),
+        2,
+        &["micro.network.load", "{file}", "`clock`"],
+    ),
+    (
+        "zero time step",
+        Input::Network("reals.clock=[0,0]"),
+        2,
+        &["micro.network.load", "{file}", "positive normal dt"],
+    ),
+    (
+        "empty cost",
+        Input::Network("words.cost=[]"),
+        2,
+        &["micro.network.load", "{file}", "`cost`"],
+    ),
+    (
+        "gel flag neither 0 nor 1",
+        Input::Network("words.gel[0]=2"),
+        2,
+        &["micro.network.load", "{file}", "`gel`[0] = 2"],
+    ),
+    (
+        "missing saved network",
+        Input::Network("missing"),
+        2,
+        &["micro.network.load", "{file}", "cannot read saved network"],
+    ),
+    (
+        "saved network that is not JSON",
+        Input::Network("garbage"),
+        2,
+        &["micro.network.load", "{file}", "not a saved model state"],
+    ),
+    // Sizes and counts from input: bounded, checked arithmetic.
+    (
+        "spans_per_cycle = i64::MAX",
+        Input::Case(SAOS, &["--set", "saos.spans_per_cycle=9223372036854775807"]),
+        2,
+        &[
+            "saos.spans_per_cycle",
+            "at most 1000000",
+            "9223372036854775807",
+        ],
+    ),
+    (
+        "cycles = i64::MAX",
+        Input::Case(SAOS, &["--set", "saos.cycles=9223372036854775807"]),
+        2,
+        &["saos.cycles", "at most 1000000"],
+    ),
+    (
+        "transient_cycles = i64::MAX",
+        Input::Case(
+            SAOS,
+            &["--set", "saos.transient_cycles=9223372036854775807"],
+        ),
+        2,
+        &["saos.transient_cycles", "at most 1000000"],
+    ),
+    (
+        "n_omega = i64::MAX",
+        Input::Case(SAOS_RANGE, &["--set", "saos.n_omega=9223372036854775807"]),
+        2,
+        &["saos.n_omega", "at most 10000"],
+    ),
+    (
+        "spans of all cycles above the step limit",
+        Input::Case(
+            SAOS,
+            &[
+                "--set",
+                "saos.spans_per_cycle=1000000",
+                "--set",
+                "saos.cycles=1000000",
+            ],
+        ),
+        2,
+        &["saos.spans_per_cycle", "1000000000000"],
+    ),
+    // Time steps and step counts.
+    (
+        "sdpd.eta = 1e308 makes the automatic dt 0",
+        Input::Case(AUTO_DT, &["--set", "sdpd.eta=1e308"]),
+        2,
+        &["`sdpd.eta`", "dt = 0", "not a positive normal number"],
+    ),
+    (
+        "sdpd.eta = 1e200 makes the automatic dt tiny",
+        Input::Case(AUTO_DT, &["--set", "sdpd.eta=1e200"]),
+        2,
+        &["`sdpd.eta`", "time.t_end", "1000000000000 steps"],
+    ),
+    (
+        "time.dt = 1e-300 with a run length",
+        Input::Case(AUTO_DT, &["--set", "time.dt=1e-300"]),
+        2,
+        &[
+            "`time.dt`",
+            "time.t_end",
+            "1.000e301 steps",
+            "1000000000000",
+        ],
+    ),
+    (
+        "time.dt = 1e-300 for a network's formation",
+        Input::Case(SAOS_NETWORK, &["--set", "time.dt=1e-300"]),
+        2,
+        &["`time.dt`", "formation_time", "1000000000000"],
+    ),
+    (
+        "denormal time.dt",
+        Input::Case(BASE, &["--set", "time.dt=5e-324"]),
+        2,
+        &["`time.dt`", "not a positive normal number"],
+    ),
+    (
+        "time.steps above the limit",
+        Input::Case(BASE, &["--set", "time.steps=1000000000001"]),
+        2,
+        &["time.steps", "at most 1000000000000"],
+    ),
+    (
+        "tensile film with sdpd.eta = 1e308",
+        Input::Case(TENSILE, &["--set", "sdpd.eta=1e308"]),
+        2,
+        &[
+            "`sdpd.eta`",
+            "viscous limit",
+            "not a positive normal number",
+        ],
+    ),
+    (
+        "tensile film with sdpd.eta = 1e20",
+        Input::Case(TENSILE, &["--set", "sdpd.eta=1e20"]),
+        2,
+        &["`sdpd.eta`", "tensile.final_strain", "1000000000000 steps"],
+    ),
+    (
+        "channel with sdpd.eta = 1e308",
+        Input::Case(CHANNEL, &["--set", "sdpd.eta=1e308"]),
+        2,
+        &["`sdpd.eta`", "not a positive normal number"],
+    ),
+    // Case files.
+    (
+        "missing case file",
+        Input::CaseFile("missing"),
+        2,
+        &["{file}", "cannot read the case file"],
+    ),
+    (
+        "non-UTF-8 case file",
+        Input::CaseFile("non-utf8"),
+        2,
+        &["{file}", "not UTF-8", "offset 9"],
+    ),
+    (
+        "case file above 16 MiB",
+        Input::CaseFile("oversized"),
+        2,
+        &["{file}", "larger than 16 MiB"],
+    ),
+    (
+        "/dev/zero as the case file",
+        Input::CaseFile("/dev/zero"),
+        2,
+        &["/dev/zero", "larger than 16 MiB"],
+    ),
+    (
+        "a directory as the case file",
+        Input::CaseFile("directory"),
+        2,
+        &["{file}", "cannot read the case file"],
+    ),
+    // `--check --restart`.
+    (
+        "--check --restart latest that resolves",
+        Input::Restart("none", &["--restart", "latest"]),
+        0,
+        &[
+            "--restart latest",
+            "{newest}",
+            "continues this case",
+            "case OK",
+        ],
+    ),
+    (
+        "--check --restart of a checkpoint file",
+        Input::Restart("none", &["--restart", "{dir}/checkpoints/{older}"]),
+        0,
+        &["{older}", "continues this case", "case OK"],
+    ),
+    (
+        "--check --restart latest with the newest checkpoint corrupt",
+        Input::Restart("corrupt-newest", &["--restart", "latest"]),
+        0,
+        &[
+            "skipping checkpoint",
+            "{newest}",
+            "is corrupt",
+            "{older}",
+            "continues this case",
+        ],
+    ),
+    (
+        "--check --restart latest with every checkpoint corrupt",
+        Input::Restart("corrupt-all", &["--restart", "latest"]),
+        4,
+        &["skipping checkpoint", "{older}", "is corrupt"],
+    ),
+    (
+        "--check --restart latest without checkpoints",
+        Input::Restart("empty", &["--restart", "latest"]),
+        2,
+        &["`--restart`", "no checkpoint in"],
+    ),
+    (
+        "--check --restart of a missing file",
+        Input::Restart("none", &["--restart", "{dir}/no-such.h5"]),
+        2,
+        &["`--restart`", "no-such.h5", "does not exist"],
+    ),
+    (
+        "--check --restart with other physics",
+        Input::Restart("none", &["--restart", "latest", "--set", "sdpd.eta=0.2"]),
+        2,
+        &["`--restart`", "sdpd.eta: 0.1 -> 0.2", "--force"],
+    ),
+    (
+        "--check --restart of a scene without checkpoints",
+        Input::Case(BASE, &["--restart", "latest"]),
+        2,
+        &["`--restart`", "writes no checkpoints"],
+    ),
+];
+
+/// A scratch directory of this test process.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lhmm-hostile-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch dir");
+    dir
+}
+
+/// The realization [`FORM`] saves (formed once), as JSON.
+fn saved_network() -> serde_json::Value {
+    static SAVED: std::sync::OnceLock<serde_json::Value> = std::sync::OnceLock::new();
+    SAVED
+        .get_or_init(|| {
+            let out = scratch("form");
+            let case = case_file(FORM);
+            let o = run(&[case.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+            assert_eq!(
+                o.status.code(),
+                Some(0),
+                "{}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let text = std::fs::read_to_string(out.join("network-r0.json")).unwrap();
+            serde_json::from_str(&text).unwrap()
+        })
+        .clone()
+}
+
+/// Apply one edit `section.name=JSON` or `section.name[k]=JSON` to a saved state.
+fn edit_state(state: &mut serde_json::Value, edit: &str) {
+    let (path, value) = edit.split_once('=').expect("edit is path=value");
+    let value: serde_json::Value = serde_json::from_str(value).expect("edit value is JSON");
+    let (section, name) = path.split_once('.').expect("edit path is section.name");
+    let (name, index) = match name.split_once('[') {
+        Some((n, k)) => (n, Some(k.trim_end_matches(']').parse::<usize>().unwrap())),
+        None => (name, None),
+    };
+    let entry = state[section]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|e| e[0] == name)
+        .unwrap_or_else(|| panic!("fixture: no `{name}` in {section}"));
+    match index {
+        Some(k) => entry[1][k] = value,
+        None => entry[1] = value,
+    }
+}
+
+/// The saved network edited as `edits` says, written to a file in `dir`; returns its path.
+fn hostile_network(dir: &Path, edits: &str) -> PathBuf {
+    let path = dir.join("network.json");
+    match edits {
+        "missing" => {}
+        "garbage" => std::fs::write(&path, "not a saved network\n").unwrap(),
+        _ => {
+            let mut state = saved_network();
+            edits.split(';').for_each(|e| edit_state(&mut state, e));
+            std::fs::write(&path, state.to_string()).unwrap();
+        }
+    }
+    path
+}
+
+/// A case file of kind `kind` in `dir` (see [`Input::CaseFile`]).
+fn hostile_case_file(dir: &Path, kind: &str) -> PathBuf {
+    let path = dir.join("case.toml");
+    match kind {
+        "missing" => {}
+        "non-utf8" => std::fs::write(&path, b"scene = \"\xff\"\n").unwrap(),
+        "oversized" => std::fs::write(&path, vec![b'#'; (16 << 20) + 1]).unwrap(),
+        "directory" => std::fs::create_dir_all(&path).unwrap(),
+        other => return PathBuf::from(other),
+    }
+    path
+}
+
+/// The checkpoints of a short run of [`TENSILE`] (run once), newest last.
+fn tensile_run() -> &'static Path {
+    static RUN: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    RUN.get_or_init(|| {
+        let out = scratch("tensile");
+        let case = case_file(TENSILE);
+        let o = run(&[
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "tensile.final_strain=0.05",
+            "--set",
+            "checkpoint.every=0.05",
+            "--set",
+            "checkpoint.keep=3",
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        out
+    })
+}
+
+/// Checkpoint files of an output directory, oldest first.
+fn checkpoint_files(out: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(out.join("checkpoints"))
+        .map(|d| d.filter_map(|e| e.ok()).map(|e| e.path()).collect())
+        .unwrap_or_default();
+    files.sort();
+    files
+}
+
+/// Flip a value of `macro/records` (its segment hash then fails).
+fn corrupt_checkpoint(path: &Path) {
+    let f = hdf5::File::open_rw(path).unwrap();
+    let ds = f.dataset("macro/records").unwrap();
+    let mut v: Vec<f64> = ds.read_raw().unwrap();
+    v[0] += 1.0;
+    ds.write_raw(&v).unwrap();
+}
+
+/// A copy of the [`tensile_run`] checkpoints in `dir` after `edit` (see [`Input::Restart`]).
+fn hostile_checkpoints(dir: &Path, edit: &str) {
+    let into = dir.join("checkpoints");
+    std::fs::create_dir_all(&into).unwrap();
+    let files = checkpoint_files(tensile_run());
+    assert!(files.len() >= 2, "fixture: fewer than two checkpoints");
+    for f in &files {
+        std::fs::copy(f, into.join(f.file_name().unwrap())).unwrap();
+    }
+    let copies = checkpoint_files(dir);
+    match edit {
+        "none" => {}
+        "empty" => copies.iter().for_each(|f| std::fs::remove_file(f).unwrap()),
+        "corrupt-newest" => corrupt_checkpoint(copies.last().unwrap()),
+        "corrupt-all" => copies.iter().for_each(|f| corrupt_checkpoint(f)),
+        other => panic!("fixture: unknown checkpoint edit `{other}`"),
+    }
+}
+
+/// Run one row in `dir`: its output and the values of the placeholders.
+fn run_hostile(input: &Input, dir: &Path) -> (Output, Vec<(&'static str, String)>) {
+    let name = |p: &Path| p.file_name().unwrap().to_string_lossy().into_owned();
+    let files = checkpoint_files(tensile_run());
+    let mut vars = vec![
+        ("{dir}", dir.display().to_string()),
+        ("{newest}", name(&files[files.len() - 1])),
+        ("{older}", name(&files[files.len() - 2])),
+    ];
+    let out = match input {
+        Input::Case(text, extra) => run_case(text, extra),
+        Input::Network(edits) => {
+            let file = hostile_network(dir, edits);
+            let load = format!("micro.network.load=\"{}\"", file.display());
+            vars.push(("{file}", file.display().to_string()));
+            run_case(SAOS_NETWORK, &["--set", &load])
+        }
+        Input::CaseFile(kind) => {
+            let file = hostile_case_file(dir, kind);
+            vars.push(("{file}", file.display().to_string()));
+            run(&[file.to_str().unwrap(), "--check"])
+        }
+        Input::Restart(edit, extra) => {
+            hostile_checkpoints(dir, edit);
+            let case = case_file(TENSILE);
+            let mut args = vec![
+                case.display().to_string(),
+                "--check".into(),
+                "--out".into(),
+                dir.display().to_string(),
+            ];
+            args.extend(extra.iter().map(|a| fill(a, &vars)));
+            run(&args.iter().map(String::as_str).collect::<Vec<_>>())
+        }
+    };
+    (out, vars)
+}
+
+/// `text` with the placeholders of `vars` replaced.
+fn fill(text: &str, vars: &[(&str, String)]) -> String {
+    vars.iter()
+        .fold(text.to_string(), |t, (k, v)| t.replace(k, v))
+}
+
+#[test]
+fn hostile_inputs_are_refused_with_the_key_or_file_and_never_panic() {
+    let mut failures = Vec::new();
+    for (k, (what, input, code, needles)) in HOSTILE.iter().enumerate() {
+        let dir = scratch(&format!("row{k}"));
+        let (out, vars) = run_hostile(input, &dir);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        // A refusal is on stderr; a successful check prints its findings on stdout.
+        let text = match code {
+            0 => format!("{stdout}{stderr}"),
+            _ => stderr.to_string(),
+        };
+        let mut wrong = Vec::new();
+        if out.status.code() == Some(101) || stderr.contains("panicked") {
+            wrong.push("it panicked".to_string());
+        }
+        if out.status.code() != Some(*code) {
+            wrong.push(format!(
+                "exit code {:?}, expected {code}",
+                out.status.code()
+            ));
+        }
+        for needle in needles.iter().map(|n| fill(n, &vars)) {
+            if !text.contains(&needle) {
+                wrong.push(format!("no `{needle}`"));
+            }
+        }
+        if !wrong.is_empty() {
+            failures.push(format!(
+                "row {k} ({what}): {}\n--- stdout:\n{stdout}--- stderr:\n{stderr}",
+                wrong.join("; ")
+            ));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} hostile inputs misbehaved:\n\n{}",
+        failures.len(),
+        HOSTILE.len(),
+        failures.join("\n")
+    );
 }

@@ -64,8 +64,17 @@ fn run(cli: &Cli, world: &World) -> Result<()> {
     }
     if cli.check {
         let plan = scene::plan(&case)?;
+        let restart = cli
+            .restart
+            .as_deref()
+            .map(|arg| {
+                let out = cli.out_dir()?;
+                scene::checkpoints::check_restart(&case, &out, &resolved_case_toml, arg, cli.force)
+            })
+            .transpose()?;
         if world.rank() == 0 {
             print!("{plan}");
+            restart.iter().for_each(|line| println!("{line}"));
             println!("case OK");
         }
         return Ok(());

@@ -1109,6 +1109,21 @@ impl<const D: usize> ContinuumSystem<D> {
                 self.n_global
             )));
         }
+        let values = records.iter().chain(dynamics).chain(globals);
+        if let Some(x) = values.copied().find(|x| !x.is_finite()) {
+            return Err(bad(format!("a saved value is not finite ({x})")));
+        }
+        if let Some(r) = all
+            .iter()
+            .find(|r| r.wall.is_some_and(|w| w >= self.walls.len()))
+        {
+            return Err(bad(format!(
+                "particle {} is on wall {:?}, of {} walls",
+                r.gid,
+                r.wall,
+                self.walls.len()
+            )));
+        }
         let mut seen = vec![false; self.n_global];
         for r in &all {
             match seen.get_mut(r.gid as usize) {

@@ -477,11 +477,24 @@ impl Checkpoint {
     }
 }
 
-/// The checkpoint `--restart` names: a file, or `latest` (the newest complete checkpoint
-/// of `store`; if it cannot be opened, the one before it, with a warning).
+/// The checkpoint `--restart` names: a file (which must exist), or `latest`: the newest
+/// complete checkpoint of `store` whose every dataset matches its hashes; a newer one that
+/// cannot be opened or fails a hash is skipped with a warning naming it. (So `latest`
+/// reads the datasets it opens once more than a restart from a file does.)
 pub fn resolve(arg: &str, store: &Store, case: &CaseIdentity, force: bool) -> Result<Checkpoint> {
     if arg != "latest" {
-        return Checkpoint::open(Path::new(arg), case, force);
+        let path = Path::new(arg);
+        if !path.exists() {
+            return Err(Error::case(
+                "--restart",
+                format!(
+                    "checkpoint `{arg}` does not exist (give a checkpoint file, or `latest` for \
+                     the newest in `{}`)",
+                    store.dir.display()
+                ),
+            ));
+        }
+        return Checkpoint::open(path, case, force);
     }
     let all = store.list();
     if all.is_empty() {
@@ -493,14 +506,25 @@ pub fn resolve(arg: &str, store: &Store, case: &CaseIdentity, force: bool) -> Re
             ),
         ));
     }
+    let verified = |c: &Checkpoint| -> Result<()> {
+        c.records()?;
+        c.dynamics()?;
+        c.globals()?;
+        c.micro_index()?;
+        c.reader.read_all::<u8>("micro/bytes")?;
+        Ok(())
+    };
     let mut last_err = None;
     for path in all.iter().rev() {
-        match Checkpoint::open(path, case, force) {
+        match Checkpoint::open(path, case, force).and_then(|c| verified(&c).map(|_| c)) {
             Ok(c) => return Ok(c),
             // A different case is the user's mistake, not a damaged file: no fallback.
             Err(e @ Error::Case { .. }) => return Err(e),
             Err(e) => {
-                log::warn!("skipping checkpoint `{}`: {e}", path.display());
+                log::warn!(
+                    "--restart latest: skipping checkpoint `{}` ({e}); trying the one before",
+                    path.display()
+                );
                 last_err = Some(e);
             }
         }

@@ -23,13 +23,15 @@ pub struct Cli {
     #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
     pub sets: Vec<String>,
 
-    /// Check the case and print the derived quantities (the plan) without running.
+    /// Check the case and print the derived quantities (the plan) without running; with
+    /// --restart, also check that the checkpoint resolves and continues the case.
     #[arg(long)]
     pub check: bool,
 
     /// Continue from a checkpoint file, or `latest` (the newest complete one in
-    /// `<out>/checkpoints`), bit for bit as the run that was never interrupted, on any
-    /// number of ranks. Changing the physics (a `--set` or an edited case) is refused.
+    /// `<out>/checkpoints` whose data match their hashes), bit for bit as the run that was
+    /// never interrupted, on any number of ranks. Changing the physics (a `--set` or an
+    /// edited case) is refused.
     #[arg(long, value_name = "FILE|latest")]
     pub restart: Option<String>,
 

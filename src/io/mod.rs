@@ -4,7 +4,8 @@
 //! `--set` overrides ([`overrides`]) -> check the table against the key reference
 //! ([`validate::check_table`]: unknown keys, types, names) -> deserialise into [`Case`] ->
 //! check every value ([`Case::validate`]). Every failure is an [`Error::Case`] naming the
-//! dotted key (exit code 2), except an unreadable file ([`Error::Io`], naming the path).
+//! dotted key (exit code 2), or the path of a file that cannot be read as a case
+//! ([`read_case_text`]).
 
 pub mod case;
 pub mod checkpoint;
@@ -27,14 +28,46 @@ use toml::Table;
 /// TOML (after overrides, with every default filled in), which a run copies into its
 /// output directory; loading that text again gives the same case.
 pub fn load_case(path: &Path, sets: &[String]) -> Result<(Case, String)> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::Io(format!("cannot read case file `{}`: {e}", path.display())))?;
+    let text = read_case_text(path)?;
     let mut table = parse_table(&text, &path.display().to_string())?;
     overrides::apply_all(&mut table, sets)?;
     resolve_case_relative(&mut table, path);
     let case = case_from_table(table)?;
     let resolved = resolved_toml(&case)?;
     Ok((case, resolved))
+}
+
+/// Largest case file read, 16 MiB: a case is a page of keys (the biggest shipped is a few
+/// KiB), so a bigger file is the wrong file (a mesh, a device like `/dev/zero`), refused
+/// before it is read into memory.
+pub const MAX_CASE_BYTES: u64 = 16 << 20;
+
+/// The text of a case file: at most [`MAX_CASE_BYTES`], UTF-8. A file that is missing,
+/// unreadable, bigger or not text is an input error naming it (exit code 2).
+pub fn read_case_text(path: &Path) -> Result<String> {
+    use std::io::Read;
+    let shown = path.display();
+    let refuse = |why: String| Error::case(shown.to_string(), why);
+    let file = std::fs::File::open(path)
+        .map_err(|e| refuse(format!("cannot read the case file `{shown}`: {e}")))?;
+    let mut bytes = Vec::new();
+    file.take(MAX_CASE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| refuse(format!("cannot read the case file `{shown}`: {e}")))?;
+    if bytes.len() as u64 > MAX_CASE_BYTES {
+        return Err(refuse(format!(
+            "the case file `{shown}` is larger than {} MiB, the limit of a case file; give \
+             the TOML case, not another file",
+            MAX_CASE_BYTES >> 20
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        refuse(format!(
+            "the case file `{shown}` is not UTF-8 text (invalid byte at offset {}); save it as \
+             UTF-8",
+            e.utf8_error().valid_up_to()
+        ))
+    })
 }
 
 /// Keys naming input files beside the case: a relative path is taken from the case file's

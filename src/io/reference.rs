@@ -405,7 +405,8 @@ pub const KEYS: &[KeyDoc] = &[
         "time.dt",
         Float,
         None,
-        "> 0, at most the stability limits unless `allow_dt_above_limit`",
+        "> 0 (a normal number), at most the stability limits unless `allow_dt_above_limit`; \
+         the run's steps (run length / dt) at most 10^12",
         "Time step [time]. Absent: the code picks `dt_factor` x the smallest stability limit.",
     ),
     key(
@@ -426,16 +427,16 @@ pub const KEYS: &[KeyDoc] = &[
         "time.steps",
         UInt,
         None,
-        ">= 1; exactly one of `steps`, `t_end` for scenes `equilibrium`, `shear`; neither for \
-         `saos`, `form`",
+        "1 to 10^12; exactly one of `steps`, `t_end` for scenes `equilibrium`, `shear`; \
+         neither for `saos`, `form`",
         "Number of steps.",
     ),
     key(
         "time.t_end",
         Float,
         None,
-        "> 0; exactly one of `steps`, `t_end` for scenes `equilibrium`, `shear`; neither for \
-         `saos`, `form`",
+        "> 0, t_end/dt at most 10^12 steps; exactly one of `steps`, `t_end` for scenes \
+         `equilibrium`, `shear`; neither for `saos`, `form`",
         "Simulated end time [time] (steps = ceil(t_end/dt)).",
     ),
     key(
@@ -668,7 +669,8 @@ pub const KEYS: &[KeyDoc] = &[
         "micro.network.load",
         Str,
         None,
-        "non-empty path; not with scene `form`",
+        "non-empty path of a valid saved realization of this case (checked completely: \
+         indices, lengths, cell, random stream, finite values); not with scene `form`",
         "Load a saved realization instead of forming one; `{r}` is replaced by the replica \
          index (e.g. `runs/form/network-r{r}.json`).",
     ),
@@ -774,28 +776,29 @@ pub const KEYS: &[KeyDoc] = &[
         "saos.n_omega",
         UInt,
         None,
-        ">= 1; together with `omega_min`, `omega_max`",
+        "1 to 10000; together with `omega_min`, `omega_max`",
         "Frequencies in the log range.",
     ),
     key(
         "saos.cycles",
         UInt,
         Some("4"),
-        ">= 1",
+        "1 to 1000000",
         "Measured cycles per frequency.",
     ),
     key(
         "saos.transient_cycles",
         UInt,
         Some("1"),
-        ">= 0",
+        "0 to 1000000",
         "Cycles discarded as transient before measuring.",
     ),
     key(
         "saos.spans_per_cycle",
         UInt,
         Some("50"),
-        ">= 8",
+        "8 to 1000000; (transient_cycles + cycles) x spans_per_cycle x (frequencies + \
+         amplitudes) at most 10^12",
         "Spans (stress samples) per cycle.",
     ),
     key(
@@ -1342,11 +1345,13 @@ pub fn markdown() -> String {
          src/io/reference.rs; do not edit by hand. -->\n\n",
     );
     out.push_str(
-        "A case is one TOML file. Unknown keys, wrong types and out-of-range values are \
-         errors that name the key (exit code 2). Any key can be overridden on the command \
-         line with `--set key.path=value` (the value is read as TOML; a bare word is a \
-         string). \"absent\" means the key is optional and has no default value; its \
-         meaning says what happens then.\n\n",
+        "A case is one TOML file of at most 16 MiB, in UTF-8. Unknown keys, wrong types and \
+         out-of-range values are errors that name the key (exit code 2), as are a case file \
+         that is missing, bigger or not text (naming the file). No run may take more than \
+         10^12 steps in one box (`time.steps`, and a run length over the time step). Any key \
+         can be overridden on the command line with `--set key.path=value` (the value is \
+         read as TOML; a bare word is a string). \"absent\" means the key is optional and \
+         has no default value; its meaning says what happens then.\n\n",
     );
     out.push_str("## Top level\n\n");
     render_keys(&mut out, "");

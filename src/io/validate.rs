@@ -7,6 +7,8 @@ use super::case::{
     OldroydBSpec, RegionModel, SaosSpec, SceneKind, SpringKind, TensileSpec,
 };
 use super::reference::{self, KeyType};
+use crate::micro::saos::{MAX_CYCLES, MAX_FREQUENCIES, MAX_SPANS_PER_CYCLE};
+use crate::sdpd::timestep::MAX_STEPS;
 use crate::{Error, Result};
 use toml::{Table, Value};
 
@@ -323,6 +325,18 @@ fn at_least_one(key: &str, v: u64) -> Result<()> {
         Ok(())
     } else {
         Err(Error::case(key, format!("must be >= 1, got {v}")))
+    }
+}
+
+/// At most `hi`, a limit of the code (`why` says which).
+fn at_most(key: &str, v: u64, hi: u64, why: &str) -> Result<()> {
+    if v <= hi {
+        Ok(())
+    } else {
+        Err(Error::case(
+            key,
+            format!("must be at most {hi} ({why}), got {v}"),
+        ))
     }
 }
 
@@ -850,6 +864,7 @@ impl Case {
             )),
             (Some(steps), None) => {
                 at_least_one("time.steps", steps)?;
+                at_most("time.steps", steps, MAX_STEPS, "the step limit of a run")?;
                 t.dt.map(|dt| steps as f64 * dt)
             }
             (None, Some(t_end)) => {
@@ -1736,9 +1751,28 @@ fn validate_saos(s: &SaosSpec) -> Result<()> {
                 ));
             }
             at_least_one("saos.n_omega", n as u64)?;
+            at_most(
+                "saos.n_omega",
+                n as u64,
+                MAX_FREQUENCIES as u64,
+                "frequencies",
+            )?;
         }
     }
     at_least_one("saos.cycles", s.cycles as u64)?;
+    at_most("saos.cycles", s.cycles as u64, MAX_CYCLES as u64, "cycles")?;
+    at_most(
+        "saos.transient_cycles",
+        s.transient_cycles as u64,
+        MAX_CYCLES as u64,
+        "cycles",
+    )?;
+    at_most(
+        "saos.spans_per_cycle",
+        s.spans_per_cycle as u64,
+        MAX_SPANS_PER_CYCLE as u64,
+        "spans per cycle",
+    )?;
     if s.spans_per_cycle < 8 {
         return Err(Error::case(
             "saos.spans_per_cycle",
@@ -1759,5 +1793,31 @@ fn validate_saos(s: &SaosSpec) -> Result<()> {
             amplitude(&format!("saos.amplitudes[{i}]"), a)?;
         }
     }
-    Ok(())
+    saos_spans(s)
+}
+
+/// The spans of every task of `[saos]` (frequencies and amplitudes, each (transient_cycles +
+/// cycles) x spans_per_cycle; one micro model call each) within the step limit of a run.
+fn saos_spans(s: &SaosSpec) -> Result<()> {
+    let runs = match (&s.omegas, s.n_omega) {
+        (Some(w), _) => w.len(),
+        (None, n) => n.unwrap_or(0),
+    } + s.amplitudes.as_ref().map_or(0, |a| a.len());
+    let spans = (s.cycles as u64)
+        .checked_add(s.transient_cycles as u64)
+        .and_then(|c| c.checked_mul(s.spans_per_cycle as u64))
+        .and_then(|c| c.checked_mul(runs as u64))
+        .filter(|&n| n <= MAX_STEPS);
+    if spans.is_some() {
+        return Ok(());
+    }
+    Err(Error::case(
+        "saos.spans_per_cycle",
+        format!(
+            "(saos.transient_cycles + cycles) x spans_per_cycle x (frequencies + amplitudes) \
+             = ({} + {}) x {} x {runs} spans is above the limit of {MAX_STEPS} steps of a run; \
+             lower saos.spans_per_cycle or the cycles",
+            s.transient_cycles, s.cycles, s.spans_per_cycle
+        ),
+    ))
 }

@@ -210,6 +210,7 @@ impl<const D: usize> MicroModel<D> for Adaptive<D> {
                 "model state `adaptive`: wrong array lengths".into(),
             ));
         }
+        state.check_finite(&["time", "strain", "switched_at"])?;
         self.surrogate
             .restore(&ModelState::from_bytes(&unpack(state.word("surrogate")?)?)?)?;
         (self.seed, self.id) = (key[0], key[1]);

@@ -38,13 +38,29 @@ impl<const D: usize> Cell<D> {
         }
     }
 
-    /// A cell restored from saved parts (checkpoints): lattice vectors, accumulated
-    /// deformation and remap count.
-    pub fn from_parts(h: Matrix<D>, deformation: Matrix<D>, remaps: u64) -> Self {
-        let mut c = Self::from_matrix(h);
-        c.deformation = deformation;
-        c.remaps = remaps;
-        c
+    /// A cell restored from saved parts (checkpoints, saved networks): lattice vectors,
+    /// accumulated deformation and remap count. Refused unless both matrices are finite and
+    /// invertible (a zero or degenerate cell has no periodic images).
+    pub fn from_parts(h: Matrix<D>, deformation: Matrix<D>, remaps: u64) -> Result<Self> {
+        for (name, m) in [("cell", &h), ("deformation", &deformation)] {
+            let det = crate::linalg::determinant(m);
+            if !(m.iter().all(|x| x.is_finite()) && det.is_normal()) {
+                return Err(Error::Io(format!(
+                    "saved `{name}` {:?} is not a finite invertible matrix (determinant {det:e})",
+                    m.as_slice()
+                )));
+            }
+        }
+        let h_inv = h
+            .try_inverse()
+            .filter(|m| m.iter().all(|x| x.is_finite()))
+            .ok_or_else(|| Error::Io(format!("saved `cell` {:?} is singular", h.as_slice())))?;
+        Ok(Cell {
+            h,
+            h_inv,
+            deformation,
+            remaps,
+        })
     }
 
     /// Lattice vectors as columns [length].

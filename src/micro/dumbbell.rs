@@ -528,7 +528,16 @@ impl<const D: usize> MicroModel<D> for Dumbbells<D> {
                 "model `dumbbell`: non-finite velocity gradient {grad}"
             )));
         }
-        let n = ((span / self.params.dt).ceil() as usize).max(1);
+        let steps = (span / self.params.dt).ceil();
+        let n = crate::sdpd::timestep::step_count(steps).ok_or_else(|| {
+            Error::numerics(format!(
+                "model `dumbbell`: a span of {span:.4e} needs {steps:.3e} steps of dt = {:.4e}, \
+                 above the limit of {} steps",
+                self.params.dt,
+                crate::sdpd::timestep::MAX_STEPS
+            ))
+        })?;
+        let n = (n as usize).max(1);
         let h = span / n as f64;
         let lambda = self.params.lambda;
         let ou = match self.params.spring {
@@ -655,6 +664,12 @@ impl<const D: usize> MicroModel<D> for Dumbbells<D> {
                 rng.len(),
                 steps.len()
             )));
+        }
+        state.check_finite(&["time", "max_extension", "q", "q_eq"])?;
+        if rng.iter().all(|&w| w == 0) {
+            return Err(Error::Io(
+                "model state `dumbbell`: `rng` is all zero, not a random stream".into(),
+            ));
         }
         self.time = t[0];
         self.max_extension = x[0];

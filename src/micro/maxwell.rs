@@ -333,6 +333,7 @@ impl<const D: usize> MicroModel<D> for Maxwell<D> {
                 "model state `maxwell` was saved with another spectrum".into(),
             ));
         }
+        state.check_finite(&["time", "strain"])?;
         self.time = t[0];
         self.source = source[0] != 0;
         self.a = a

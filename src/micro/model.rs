@@ -59,6 +59,21 @@ impl ModelState {
         }
     }
 
+    /// Refuse the state if an array in `names` holds a value that is not finite (a saved
+    /// state is checked before it is used).
+    pub fn check_finite(&self, names: &[&str]) -> Result<()> {
+        for name in names {
+            let v = self.real(name)?;
+            if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+                return Err(crate::Error::Io(format!(
+                    "model state `{}`: `{name}`[{k}] = {} is not finite",
+                    self.model, v[k]
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// The f64 array called `name`.
     pub fn real(&self, name: &str) -> Result<&[f64]> {
         self.reals

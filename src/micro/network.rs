@@ -298,7 +298,15 @@ impl<const D: usize> MicroModel<D> for Network<D> {
             )));
         }
         // Whole steps no longer than the stable dt, exactly filling the span.
-        let n = ((span / self.dt_max) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+        let steps = ((span / self.dt_max) * (1.0 - 1e-12)).ceil().max(1.0);
+        let n = crate::sdpd::timestep::step_count(steps).ok_or_else(|| {
+            Error::numerics(format!(
+                "network: a span of {span:.4e} needs {steps:.3e} steps of dt = {:.4e}, above \
+                 the limit of {} steps",
+                self.dt_max,
+                crate::sdpd::timestep::MAX_STEPS
+            ))
+        })? as usize;
         let h = span / n as f64;
         let sys = &mut self.system;
         if h != sys.dt() {
@@ -309,14 +317,16 @@ impl<const D: usize> MicroModel<D> for Network<D> {
         }
         sys.invalidate_neighbours();
         let mut mean = StressMean::<D>::default();
-        let mut series: Vec<Matrix<D>> = Vec::with_capacity(n);
+        let mut series: Vec<Matrix<D>> = Vec::with_capacity(n.min(1 << 16));
         for _ in 0..n {
             sys.step(true)?;
             let s = StressParts::new(&sys.kinetic_tensor(), &sys.virial, sys.cell.volume());
             series.push(deviatoric(&s.total()));
             mean.push(&s);
         }
-        self.cost += (n * sys.particles.len()) as u64;
+        self.cost = self
+            .cost
+            .saturating_add((n as u64).saturating_mul(sys.particles.len() as u64));
         let m = mean.mean();
         let stderr = Matrix::<D>::from_fn(|a, b| {
             let x: Vec<f64> = series.iter().map(|s| s[(a, b)]).collect();
@@ -398,20 +408,59 @@ impl<const D: usize> MicroModel<D> for Network<D> {
         st
     }
 
+    /// Restore a saved network after checking all of it ([`System::check_saved`], the gel
+    /// flags, the cost, and bonds only between gel particles, at most c_d each).
     fn restore(&mut self, st: &ModelState) -> Result<()> {
         st.expect_model("network")?;
-        self.system.restore_from(st)?;
-        let gel = st.word("gel")?;
-        if gel.len() != self.gel.len() {
-            return Err(Error::Io(format!(
-                "saved network has {} particles, this one {}",
-                gel.len(),
-                self.gel.len()
-            )));
+        let saved = self.system.check_saved(st)?;
+        let gel = saved_gel(st, self.gel.len())?;
+        let &[cost] = st.word("cost")? else {
+            return Err(Error::Io(
+                "saved network: `cost` must hold one value".into(),
+            ));
+        };
+        if let Some(b) = &saved.bonds {
+            check_bonds_on_gel(b, &gel, self.params.c_d)?;
         }
-        self.gel = gel.iter().map(|&g| g != 0).collect();
-        self.cost = st.word("cost")?[0];
+        self.system.apply(saved);
+        self.gel = gel;
+        self.cost = cost;
         Ok(())
+    }
+}
+
+/// The gel flags of a saved network of `n` particles: `n` words, each 0 (sol) or 1 (gel).
+fn saved_gel(st: &ModelState, n: usize) -> Result<Vec<bool>> {
+    let gel = st.word("gel")?;
+    if gel.len() != n {
+        return Err(Error::Io(format!(
+            "saved network has {} particles, this one {n}",
+            gel.len()
+        )));
+    }
+    match gel.iter().position(|&g| g > 1) {
+        Some(k) => Err(Error::Io(format!(
+            "saved network: `gel`[{k}] = {} is neither 0 (sol) nor 1 (gel)",
+            gel[k]
+        ))),
+        None => Ok(gel.iter().map(|&g| g == 1).collect()),
+    }
+}
+
+/// Bonds join gel particles only, at most `c_d` on each.
+fn check_bonds_on_gel(b: &Bonds, gel: &[bool], c_d: usize) -> Result<()> {
+    if let Some(k) = (0..b.len()).find(|&k| !(gel[b.i[k] as usize] && gel[b.j[k] as usize])) {
+        return Err(Error::Io(format!(
+            "saved network: bond {k} ({}-{}) joins a sol particle",
+            b.i[k], b.j[k]
+        )));
+    }
+    match (0..gel.len()).find(|&a| b.count(a) > c_d) {
+        Some(a) => Err(Error::Io(format!(
+            "saved network: particle {a} has {} bonds, more than micro.network.c_d = {c_d}",
+            b.count(a)
+        ))),
+        None => Ok(()),
     }
 }
 
@@ -534,6 +583,61 @@ mod tests {
         rb.extend((0..3).map(|_| c.advance(&l, 0.1).unwrap().mean));
         assert_eq!(ra, rb);
         assert_eq!(a.system.particles.pos, c.system.particles.pos);
+    }
+
+    fn real<'a>(st: &'a mut ModelState, name: &str) -> &'a mut Vec<f64> {
+        &mut st.reals.iter_mut().find(|(n, _)| n == name).unwrap().1
+    }
+
+    fn word<'a>(st: &'a mut ModelState, name: &str) -> &'a mut Vec<u64> {
+        &mut st.words.iter_mut().find(|(n, _)| n == name).unwrap().1
+    }
+
+    #[test]
+    fn a_hostile_saved_state_is_refused_and_changes_nothing() {
+        let mut net = Network::new(fluid_box(12, 2, 0.01), params(), 5, 1).unwrap();
+        net.form().unwrap();
+        let good = net.save();
+        type Edit = fn(&mut ModelState);
+        let cases: &[(&str, Edit)] = &[
+            ("`pos`[5] = NaN", |st| real(st, "pos")[5] = f64::NAN),
+            ("`vel`[0] = inf", |st| real(st, "vel")[0] = f64::INFINITY),
+            ("`force` has 3 values", |st| real(st, "force").truncate(3)),
+            ("not a finite invertible", |st| real(st, "cell").fill(0.0)),
+            ("`deformation`", |st| real(st, "deformation")[1] = f64::NAN),
+            ("`grad`[2] = NaN", |st| real(st, "grad")[2] = f64::NAN),
+            ("positive normal dt", |st| real(st, "clock")[1] = 1e-320),
+            ("`rng` has 0 values", |st| word(st, "rng").clear()),
+            ("all zero", |st| word(st, "rng").fill(0)),
+            ("`counters`", |st| word(st, "counters").truncate(1)),
+            ("only 144", |st| word(st, "bond_i")[0] = 1 << 40),
+            ("`bond_j` 1;", |st| word(st, "bond_j").truncate(1)),
+            ("`bond_tally`", |st| word(st, "bond_tally").clear()),
+            ("has 3 particles", |st| word(st, "gel").truncate(3)),
+            ("`cost`", |st| word(st, "cost").clear()),
+            ("`gel`[0] = 7", |st| word(st, "gel")[0] = 7),
+        ];
+        for (needle, edit) in cases {
+            let mut st = good.clone();
+            edit(&mut st);
+            let err = net.restore(&st).expect_err(needle).to_string();
+            assert!(err.contains(needle), "{needle}: {err}");
+            assert_eq!(net.save(), good, "a refused state changed the network");
+        }
+        // A bond on a sol particle; more bonds on one particle than c_d.
+        let mut st = good.clone();
+        word(&mut st, "bond_i")[0] = net.gel.iter().position(|&g| !g).unwrap() as u64;
+        let err = net.restore(&st).unwrap_err().to_string();
+        assert!(
+            err.contains("joins a sol particle") || err.contains("repeats a bond"),
+            "{err}"
+        );
+        let mut tight = params();
+        tight.c_d = 1;
+        let mut strict = Network::new(fluid_box(12, 2, 0.01), tight, 5, 1).unwrap();
+        let err = strict.restore(&good).unwrap_err().to_string();
+        assert!(err.contains("more than micro.network.c_d = 1"), "{err}");
+        net.restore(&good).unwrap();
     }
 
     #[test]

@@ -67,6 +67,7 @@ impl<const D: usize> MicroModel<D> for NoPolymer<D> {
                 t.len()
             )));
         }
+        state.check_finite(&["time"])?;
         self.time = t[0];
         Ok(())
     }

@@ -212,6 +212,7 @@ impl<const D: usize> MicroModel<D> for OldroydB<D> {
                 p[0], p[1], self.eta_p, self.lambda
             )));
         }
+        state.check_finite(&["time", "conformation"])?;
         self.time = t[0];
         self.c = Matrix::<D>::from_iterator(c.iter().copied());
         Ok(())

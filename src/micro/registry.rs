@@ -184,8 +184,7 @@ pub fn network<const D: usize>(case: &Case, id: u64) -> Result<(Network<D>, Netw
     let mut net = Network::new(s.system, network_params(spec), case.seed, id)?;
     let stats = match &spec.load {
         Some(pattern) => {
-            let path = pattern.replace("{r}", &id.to_string());
-            net.restore(&read_state(Path::new(&path))?)?;
+            load_saved(&mut net, pattern, id)?;
             net.stats()
         }
         None => net.form()?,
@@ -202,6 +201,61 @@ pub fn network<const D: usize>(case: &Case, id: u64) -> Result<(Network<D>, Netw
         stats.percolates
     );
     Ok((net, stats))
+}
+
+/// The key that names saved network realizations.
+const LOAD_KEY: &str = "micro.network.load";
+
+/// Restore realization `id` into `net` from the file of `pattern` (`{r}` replaced by `id`),
+/// checked completely first; a file that cannot be read or is not a valid saved network of
+/// this case is an input error naming the key and the file.
+fn load_saved<const D: usize>(net: &mut Network<D>, pattern: &str, id: u64) -> Result<()> {
+    let path = pattern.replace("{r}", &id.to_string());
+    let state = read_state(Path::new(&path))?;
+    net.restore(&state).map_err(|e| {
+        let why = match e {
+            Error::Io(m) | Error::Numerics(m) | Error::Parallel(m) | Error::Interrupted(m) => m,
+            Error::Case { message, .. } => message,
+        };
+        Error::case(
+            LOAD_KEY,
+            format!(
+                "saved network `{path}` is not a valid realization {id} of this case: {why}; \
+                 form it again with scene `form` and the same [box], [sdpd] and \
+                 [micro.network]"
+            ),
+        )
+    })
+}
+
+/// Check every saved realization `micro.network.load` names for the `run.replicas` of a
+/// case (scenes `shear` and `saos`), so that `--check` refuses a bad file: each restored
+/// into the box of realization 0 (the boxes differ only in their random streams, which the
+/// files replace).
+pub fn check_saved_networks(case: &Case) -> Result<()> {
+    use crate::io::case::SceneKind;
+    if !matches!(case.scene, SceneKind::Shear | SceneKind::Saos) {
+        return Ok(());
+    }
+    match case.dim {
+        2 => check_saved_in::<2>(case),
+        _ => check_saved_in::<3>(case),
+    }
+}
+
+fn check_saved_in<const D: usize>(case: &Case) -> Result<()> {
+    let Some(spec) = case.micro.as_ref().and_then(|m| m.network.as_ref()) else {
+        return Ok(());
+    };
+    let Some(pattern) = &spec.load else {
+        return Ok(());
+    };
+    let s = setup::build::<D>(case, 0)?;
+    let template = Network::new(s.system, network_params(spec), case.seed, 0)?;
+    for r in 0..case.run.replicas as u64 {
+        load_saved(&mut template.clone(), pattern, r)?;
+    }
+    Ok(())
 }
 
 /// Network realization `id` restored from a saved `state` (formed elsewhere).
@@ -221,19 +275,20 @@ pub fn network_from_state<const D: usize>(
     Ok(net)
 }
 
-/// Read a saved model state (JSON, as written by the `form` scene).
+/// Read a saved model state (JSON, as written by the `form` scene); errors name
+/// `micro.network.load` and the file.
 pub fn read_state(path: &Path) -> Result<ModelState> {
     let text = std::fs::read_to_string(path).map_err(|e| {
-        Error::Io(format!(
-            "cannot read saved network `{}`: {e}",
-            path.display()
-        ))
+        Error::case(
+            LOAD_KEY,
+            format!("cannot read saved network `{}`: {e}", path.display()),
+        )
     })?;
     serde_json::from_str(&text).map_err(|e| {
-        Error::Io(format!(
-            "`{}` is not a saved model state: {e}",
-            path.display()
-        ))
+        Error::case(
+            LOAD_KEY,
+            format!("`{}` is not a saved model state: {e}", path.display()),
+        )
     })
 }
 

@@ -223,6 +223,10 @@ fn plan_in<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
     let s = build::<D>(&p, crate::continuum::comm::Comm::single())?;
     let n_fluid = fluid_count::<D>(&p);
     let (dt, which) = s.limits().min();
+    let origin = super::setup::macro_step_origin(case, p.safety, dt, which);
+    origin.check()?;
+    let t_end = p.times.iter().cloned().fold(0.0, f64::max);
+    origin.steps(t_end, "channel.times")?;
     let h = p.h_factor * p.height / p.ny as f64;
     let mut lines = vec![
         ("scene".into(), "channel".into()),

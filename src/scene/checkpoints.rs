@@ -35,6 +35,65 @@ pub fn stop_flag() -> Arc<AtomicBool> {
     .clone()
 }
 
+/// Refuse checkpoint `c` unless it is of a `dim`-dimensional run of `scene`.
+fn continues(c: &Checkpoint, scene: &str, dim: usize) -> Result<()> {
+    if c.header.scene == scene && c.header.dim == dim {
+        return Ok(());
+    }
+    Err(Error::case(
+        "--restart",
+        format!(
+            "checkpoint `{}` is of a {}D `{}` run, this case is a {dim}D `{scene}`",
+            c.path().display(),
+            c.header.dim,
+            c.header.scene,
+        ),
+    ))
+}
+
+/// Every rank of `io` resolved the same checkpoint (a rank that skipped a file the others
+/// read would continue another state). Collective.
+fn same_checkpoint(io: &SimpleCommunicator, c: &Checkpoint) -> Result<()> {
+    use mpi::collective::SystemOperation;
+    use mpi::traits::CommunicatorCollectives;
+    let (mut lo, mut hi) = (0u64, 0u64);
+    io.all_reduce_into(&c.header.step, &mut lo, SystemOperation::min());
+    io.all_reduce_into(&c.header.step, &mut hi, SystemOperation::max());
+    if lo == hi {
+        return Ok(());
+    }
+    Err(Error::Io(format!(
+        "the ranks resolved different checkpoints (steps {lo} to {hi}; this one `{}`): one \
+         could not read a newer file; restart from an explicit file",
+        c.path().display()
+    )))
+}
+
+/// What `--check --restart ARG` reports: the checkpoint `ARG` names (a file, or `latest`
+/// in `<out>/checkpoints`) opened and verified as a restart would ([`checkpoint::resolve`]),
+/// and that it continues `case` (scene `tensile`, the dimension, the physics of the
+/// resolved case `resolved`, or other physics with `force`). Not collective.
+pub fn check_restart(
+    case: &Case,
+    out: &Path,
+    resolved: &str,
+    arg: &str,
+    force: bool,
+) -> Result<String> {
+    crate::scene::restartable(case)?;
+    let store = Store::new(out, case.checkpoint.keep);
+    let c = checkpoint::resolve(arg, &store, &checkpoint::identity(resolved)?, force)?;
+    continues(&c, "tensile", case.dim)?;
+    Ok(format!(
+        "--restart {arg}: checkpoint `{}` (t = {}, step {}, written on {} ranks) is complete \
+         and continues this case",
+        c.path().display(),
+        c.header.time,
+        c.header.step,
+        c.header.ranks
+    ))
+}
+
 /// The checkpoints of one run as every rank holding state sees them.
 pub struct Checkpointer {
     store: Store,
@@ -103,19 +162,8 @@ impl Checkpointer {
         let status = opened.as_ref().map(|_| ()).map_err(|e| e.clone());
         checkpoint::agree(&self.io, status)?;
         let c = opened?;
-        if c.header.scene != self.scene || c.header.dim != self.dim {
-            return Err(Error::case(
-                "--restart",
-                format!(
-                    "checkpoint `{}` is of a {}D `{}` run, this case is a {}D `{}`",
-                    c.path().display(),
-                    c.header.dim,
-                    c.header.scene,
-                    self.dim,
-                    self.scene
-                ),
-            ));
-        }
+        same_checkpoint(&self.io, &c)?;
+        continues(&c, self.scene, self.dim)?;
         self.last_time = c.header.time;
         Ok(c)
     }

@@ -55,9 +55,10 @@ pub struct RunOptions {
     pub force: bool,
 }
 
-/// Validate the physics of a case (time-step limits included) and compute its derived
-/// quantities without running.
+/// Validate the physics of a case (time-step limits included, and the saved networks it
+/// loads) and compute its derived quantities without running.
 pub fn plan(case: &Case) -> Result<Plan> {
+    crate::micro::registry::check_saved_networks(case)?;
     match case.dim {
         2 => plan_dim::<2>(case),
         3 => plan_dim::<3>(case),
@@ -181,14 +182,8 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
 /// outputs (`case.toml`, `summary.json`). Every rank returns the same outcome.
 pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
     let start = Instant::now();
-    if opts.restart.is_some() && case.scene != SceneKind::Tensile {
-        return Err(Error::case(
-            "--restart",
-            format!(
-                "scene `{}` writes no checkpoints; only scene `tensile` can be restarted",
-                format!("{:?}", case.scene).to_lowercase()
-            ),
-        ));
+    if opts.restart.is_some() {
+        restartable(case)?;
     }
     prepare_dir(&opts.out_dir)?;
     // Every rank checks the plan (it is deterministic), so a refused plan stops them all
@@ -225,6 +220,20 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
         write_summary(case, opts, world, &results, start.elapsed().as_secs_f64())?;
     }
     Ok(())
+}
+
+/// Refuse `--restart` for a scene that writes no checkpoints.
+pub fn restartable(case: &Case) -> Result<()> {
+    if case.scene == SceneKind::Tensile {
+        return Ok(());
+    }
+    Err(Error::case(
+        "--restart",
+        format!(
+            "scene `{}` writes no checkpoints; only scene `tensile` can be restarted",
+            format!("{:?}", case.scene).to_lowercase()
+        ),
+    ))
 }
 
 /// `summary.json` gains `units` (the given [units] values: SI per model unit) when the case

@@ -12,7 +12,7 @@ use crate::sdpd::kernel::AnyKernel;
 use crate::sdpd::noise;
 use crate::sdpd::particles::{lattice, Particles};
 use crate::sdpd::system::System;
-use crate::sdpd::timestep::Limits;
+use crate::sdpd::timestep::{limit_keys, Limits, StepOrigin};
 use crate::{Error, Result};
 
 /// A piecewise-constant velocity gradient: (start time, L) in order.
@@ -174,14 +174,27 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
             format!("{} x the {which} limit", t.dt_factor),
         ),
     };
+    let (key, from) = match t.dt {
+        Some(_) => ("time.dt".to_string(), "time.dt".to_string()),
+        None => (
+            first_key(limit_keys(which)),
+            format!(
+                "time.dt_factor x the {which} limit, set by {}",
+                limit_keys(which)
+            ),
+        ),
+    };
+    let origin = StepOrigin { dt, key, from };
+    origin.check()?;
     system.set_dt(dt);
     system.strict_dt = !t.allow_dt_above_limit;
     // Scenes without a run length in [time] (saos, form) take theirs elsewhere.
     let steps = match (t.steps, t.t_end) {
         (Some(n), _) => n,
-        (None, Some(t_end)) => (t_end / dt).ceil() as u64,
+        (None, Some(t_end)) => origin.steps(t_end, "time.t_end")?,
         (None, None) => 0,
     };
+    check_box_steps(case, &origin)?;
     system.set_gradient(schedule.at(0.0));
 
     // Maxwell–Boltzmann peculiar velocities with zero total momentum.
@@ -205,4 +218,70 @@ pub fn build<const D: usize>(case: &Case, replica: u64) -> Result<Setup<D>> {
         dt_origin,
         schedule,
     })
+}
+
+/// The first of a comma-separated list of keys.
+pub fn first_key(keys: &str) -> String {
+    keys.split(',').next().unwrap_or(keys).trim().to_string()
+}
+
+/// Refuse a box whose run, in the scenes that take the run length from elsewhere than
+/// [time], would take more than [`crate::sdpd::timestep::MAX_STEPS`] steps at `origin`'s
+/// dt: the formation of a network (scene `form`, and `saos`, `calibrate` unless loaded),
+/// and the oscillation of a network box (`saos`, `calibrate`: every span at least one
+/// step).
+fn check_box_steps(case: &Case, origin: &StepOrigin) -> Result<()> {
+    use crate::io::case::SceneKind;
+    let net = case.micro.as_ref().and_then(|m| m.network.as_ref());
+    let Some(net) = net.filter(|_| network_bonds(case).is_some()) else {
+        return Ok(());
+    };
+    let formation = net.equilibration_time + net.formation_time;
+    let forms = case.scene == SceneKind::Form || net.load.is_none();
+    let form_steps = if forms {
+        origin.count(
+            (net.equilibration_time / origin.dt).ceil() + (net.formation_time / origin.dt).ceil(),
+            &format!(
+                "the network formation (micro.network.equilibration_time + formation_time = \
+                 {formation})"
+            ),
+        )?
+    } else {
+        0
+    };
+    let Some(s) = case.saos.as_ref() else {
+        return Ok(());
+    };
+    origin.count(
+        form_steps as f64 + crate::scene::saos::box_steps(s, origin.dt)?,
+        "the oscillation (saos.omegas or omega_min, n_omega, saos.cycles, \
+         saos.transient_cycles, saos.spans_per_cycle, saos.amplitudes) after the formation",
+    )?;
+    Ok(())
+}
+
+/// The time step of a macroscale (scenes `tensile`, `channel`): `safety` x its binding
+/// `limit` called `which` (a name of the continuum's limits), with the keys that set it.
+pub fn macro_step_origin(case: &Case, safety: f64, limit: f64, which: &str) -> StepOrigin {
+    let m = case.macro_.as_ref();
+    let medium = |leaf: &str, given: bool| match given {
+        true => format!("macro.{leaf}"),
+        false => format!("sdpd.{leaf}"),
+    };
+    let c = medium("c", m.is_some_and(|m| m.c.is_some()));
+    let eta = medium("eta", m.is_some_and(|m| m.eta.is_some()));
+    let keys = match which {
+        "viscous" => format!(
+            "{eta}, {}",
+            medium("zeta", m.is_some_and(|m| m.zeta.is_some()))
+        ),
+        "force" => format!("{c}, {eta}"),
+        "polymer stress" => "coupling.alpha, coupling.beta".to_string(),
+        _ => c,
+    };
+    StepOrigin {
+        dt: safety * limit,
+        key: first_key(&keys),
+        from: format!("{safety} x the {which} limit {limit:.4e}, set by {keys}"),
+    }
 }

@@ -104,6 +104,9 @@ pub fn plan_lines(case: &Case) -> Result<Vec<(String, String)>> {
     let (dt, which) = limits.min();
     let eta = p.eta + p.eta_p;
     let t_end = p.final_strain * p.length / p.pull_speed;
+    let origin = super::setup::macro_step_origin(case, p.safety, dt, which);
+    origin.check()?;
+    origin.steps(t_end, "tensile.final_strain / tensile.pull_speed")?;
     let mut lines: Vec<(String, String)> = vec![
         ("scene".into(), "tensile".into()),
         (

@@ -4,6 +4,7 @@
 //! r_break are in the micro length unit. Stiffness at r0 is 2 K_s.
 
 use crate::micro::cell::{Cell, Matrix, Vector};
+use crate::{Error, Result};
 
 /// Morse bond parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,6 +70,50 @@ impl Bonds {
             formed: 0,
             broken: 0,
         }
+    }
+
+    /// The bonds of a saved state (checkpoints, saved networks) among `n` particles: the
+    /// ends `i`, `j` (equally long, each index below `n`, two distinct particles, no bond
+    /// twice) and the tally `[formed, broken]` (neither below the bonds present). Anything
+    /// else is refused, naming the first bad entry.
+    pub fn from_saved(morse: Morse, n: usize, i: &[u64], j: &[u64], tally: &[u64]) -> Result<Self> {
+        let bad = |what: String| Error::Io(format!("saved bonds: {what}"));
+        if i.len() != j.len() {
+            return Err(bad(format!(
+                "`bond_i` has {} entries, `bond_j` {}; they list the two ends of the same bonds",
+                i.len(),
+                j.len()
+            )));
+        }
+        let &[formed, broken] = tally else {
+            return Err(bad(format!(
+                "`bond_tally` has {} entries, expected 2 (formed, broken)",
+                tally.len()
+            )));
+        };
+        let index = |x: u64| u32::try_from(x).ok().filter(|&x| (x as usize) < n);
+        let mut b = Bonds::new(morse, n);
+        for (k, (&x, &y)) in i.iter().zip(j).enumerate() {
+            let (Some(a), Some(c)) = (index(x), index(y)) else {
+                return Err(bad(format!(
+                    "bond {k} joins particles {x} and {y}, but there are only {n} (0..{n})"
+                )));
+            };
+            if a == c || b.bonded(a, c) {
+                return Err(bad(format!(
+                    "bond {k} ({x}-{y}) joins a particle to itself or repeats a bond"
+                )));
+            }
+            b.add(a, c);
+        }
+        let len = b.len() as u64;
+        if formed < len || broken > formed {
+            return Err(bad(format!(
+                "`bond_tally` formed {formed}, broken {broken} does not fit {len} intact bonds"
+            )));
+        }
+        (b.formed, b.broken) = (formed, broken);
+        Ok(b)
     }
 
     /// Number of intact bonds.

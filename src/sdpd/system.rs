@@ -465,51 +465,99 @@ impl<const D: usize> System<D> {
     }
 
     /// Restore what [`System::save_into`] wrote into a system built with the same
-    /// parameters and particle count.
+    /// parameters and particle count. The state is checked completely first
+    /// ([`System::check_saved`]); a refused one leaves the system as it was.
     pub fn restore_from(&mut self, st: &ModelState) -> Result<()> {
+        let saved = self.check_saved(st)?;
+        self.apply(saved);
+        Ok(())
+    }
+
+    /// Check a saved state against this system before any of it is used: every array of
+    /// the right length and finite, the counters, clock (time >= 0, a positive normal dt)
+    /// and random stream (four words, not all zero) present, the cell invertible and at
+    /// least two cutoffs wide, each particle within one cell of it, and the bonds valid
+    /// ([`Bonds::from_saved`]) when this system has them.
+    pub fn check_saved(&self, st: &ModelState) -> Result<Saved<D>> {
         let n = self.particles.len();
         let vectors = |name: &str| -> Result<Vec<Vector<D>>> {
-            let v = st.real(name)?;
-            if v.len() != n * D {
-                return Err(Error::Io(format!(
-                    "saved `{name}` has {} values, expected {} ({n} particles in {D}D)",
-                    v.len(),
-                    n * D
-                )));
-            }
+            let v = saved_reals(st, name, n * D)?;
             Ok(v.chunks(D).map(Vector::<D>::from_column_slice).collect())
         };
-        let matrix = |name: &str| -> Result<Matrix<D>> {
-            let v = st.real(name)?;
-            if v.len() != D * D {
-                return Err(Error::Io(format!("saved `{name}` is not {D}x{D}")));
-            }
-            Ok(Matrix::<D>::from_column_slice(v))
+        let matrix = |name: &str| saved_reals(st, name, D * D).map(Matrix::<D>::from_column_slice);
+        let [step, remaps] = saved_words(st, "counters")?;
+        let cell = Cell::from_parts(matrix("cell")?, matrix("deformation")?, remaps)?;
+        let h = self.fluid.kernel.support();
+        if cell.min_width() < 2.0 * h {
+            return Err(saved_error(format!(
+                "the cell {:?} is {:.4e} wide, less than two cutoffs 2 h = {}",
+                cell.matrix().as_slice(),
+                cell.min_width(),
+                2.0 * h
+            )));
+        }
+        let pos = vectors("pos")?;
+        if let Some(k) = pos.iter().position(|r| {
+            let s = cell.to_fractional(r);
+            s.iter().any(|x| !(-1.0..=2.0).contains(x))
+        }) {
+            return Err(saved_error(format!(
+                "particle {k} at {:?} is more than one cell away from the cell",
+                pos[k].as_slice()
+            )));
+        }
+        let clock = saved_reals(st, "clock", 2)?;
+        let (time, dt) = (clock[0], clock[1]);
+        if !(time >= 0.0 && dt > 0.0 && dt.is_normal()) {
+            return Err(saved_error(format!(
+                "`clock` time {time}, dt {dt}: needs time >= 0 and a positive normal dt"
+            )));
+        }
+        let rng: [u64; 4] = saved_words(st, "rng")?;
+        if rng == [0; 4] {
+            return Err(saved_error(
+                "`rng` is all zero, not the state of a random stream".into(),
+            ));
+        }
+        let bonds = match &self.bonds {
+            Some(b) => Some(Bonds::from_saved(
+                b.morse,
+                n,
+                st.word("bond_i")?,
+                st.word("bond_j")?,
+                st.word("bond_tally")?,
+            )?),
+            None => None,
         };
-        self.particles.pos = vectors("pos")?;
-        self.particles.vel = vectors("vel")?;
-        self.particles.force = vectors("force")?;
-        let counters = st.word("counters")?;
-        self.cell = Cell::from_parts(matrix("cell")?, matrix("deformation")?, counters[1]);
-        self.step = counters[0];
-        let clock = st.real("clock")?;
-        self.time = clock[0];
-        self.set_dt(clock[1]);
-        self.set_gradient(matrix("grad")?);
-        let w = st.word("rng")?;
-        self.rng = super::noise::stream_from_state([w[0], w[1], w[2], w[3]]);
-        if let Some(b) = self.bonds.as_mut() {
-            let (bi, bj) = (st.word("bond_i")?, st.word("bond_j")?);
-            let tally = st.word("bond_tally")?;
-            *b = Bonds::new(b.morse, n);
-            for (&x, &y) in bi.iter().zip(bj) {
-                b.add(x as u32, y as u32);
-            }
-            b.formed = tally[0];
-            b.broken = tally[1];
+        Ok(Saved {
+            vel: vectors("vel")?,
+            force: vectors("force")?,
+            grad: matrix("grad")?,
+            pos,
+            cell,
+            step,
+            time,
+            dt,
+            rng,
+            bonds,
+        })
+    }
+
+    /// Take a state [`System::check_saved`] accepted.
+    pub fn apply(&mut self, saved: Saved<D>) {
+        self.particles.pos = saved.pos;
+        self.particles.vel = saved.vel;
+        self.particles.force = saved.force;
+        self.cell = saved.cell;
+        self.step = saved.step;
+        self.time = saved.time;
+        self.set_dt(saved.dt);
+        self.set_gradient(saved.grad);
+        self.rng = super::noise::stream_from_state(saved.rng);
+        if saved.bonds.is_some() {
+            self.bonds = saved.bonds;
         }
         self.invalidate_neighbours();
-        Ok(())
     }
 
     /// Neighbour-list builds so far.
@@ -521,6 +569,61 @@ impl<const D: usize> System<D> {
     pub fn streaming_velocity(&self, r: &Vector<D>) -> Vector<D> {
         self.grad * r
     }
+}
+
+/// A saved state checked by [`System::check_saved`], ready for [`System::apply`].
+#[derive(Debug, Clone)]
+pub struct Saved<const D: usize> {
+    /// Particle positions [length].
+    pub pos: Vec<Vector<D>>,
+    /// Peculiar velocities [length/time].
+    pub vel: Vec<Vector<D>>,
+    /// Forces of the last evaluation [force].
+    pub force: Vec<Vector<D>>,
+    /// The cell.
+    pub cell: Cell<D>,
+    /// Steps taken.
+    pub step: u64,
+    /// Simulated time.
+    pub time: f64,
+    /// Time step.
+    pub dt: f64,
+    /// Imposed velocity gradient.
+    pub grad: Matrix<D>,
+    /// Random stream words.
+    pub rng: [u64; 4],
+    /// The bonds (when the system has them).
+    pub bonds: Option<Bonds>,
+}
+
+/// An error about a saved state.
+fn saved_error(what: String) -> Error {
+    Error::Io(format!("saved state: {what}"))
+}
+
+/// The f64 array `name` of a saved state: `len` values, all finite.
+fn saved_reals<'a>(st: &'a ModelState, name: &str, len: usize) -> Result<&'a [f64]> {
+    let v = st.real(name)?;
+    if v.len() != len {
+        return Err(saved_error(format!(
+            "`{name}` has {} values, expected {len}",
+            v.len()
+        )));
+    }
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(k) => Err(saved_error(format!(
+            "`{name}`[{k}] = {} is not finite",
+            v[k]
+        ))),
+        None => Ok(v),
+    }
+}
+
+/// The u64 array `name` of a saved state, exactly `N` words.
+fn saved_words<const N: usize>(st: &ModelState, name: &str) -> Result<[u64; N]> {
+    let v = st.word(name)?;
+    v.try_into()
+        .map_err(|_| saved_error(format!("`{name}` has {} values, expected {N}", v.len())))
 }
 
 #[cfg(test)]

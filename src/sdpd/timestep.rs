@@ -4,6 +4,7 @@
 use super::fluid::Fluid;
 use super::neighbor::PairList;
 use super::particles::Particles;
+use crate::{Error, Result};
 use std::fmt;
 
 /// CFL factor on h/c (h is the kernel support, about two smoothing lengths).
@@ -16,6 +17,81 @@ pub const VISCOUS_FACTOR: f64 = 0.03125;
 pub const FRICTION_FACTOR: f64 = 0.5;
 /// Factor on sqrt(h/|a|max).
 pub const FORCE_FACTOR: f64 = 0.25;
+
+/// Most time steps one run may take in one box (a replica, a realization, the macroscale),
+/// 10^12: at a million steps per second, twelve days. A count above it is not a run but a
+/// mistake, a time step near zero (a huge `sdpd.eta`, a tiny `time.dt`) or a run length
+/// far beyond the intended one, and is refused before the run instead of running for ever.
+pub const MAX_STEPS: u64 = 1_000_000_000_000;
+
+/// A step count computed in f64 as an integer, if it is a count of at most [`MAX_STEPS`]
+/// (None for more, a negative number, infinity or NaN).
+pub fn step_count(steps: f64) -> Option<u64> {
+    (steps >= 0.0 && steps <= MAX_STEPS as f64).then_some(steps as u64)
+}
+
+/// A time step and the case keys that set it, for the messages that refuse it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepOrigin {
+    /// The time step [time].
+    pub dt: f64,
+    /// The key an error names first (`time.dt` when given, else the binding limit's).
+    pub key: String,
+    /// How the step was chosen, with every key that sets it.
+    pub from: String,
+}
+
+impl StepOrigin {
+    /// Refuse a step that is not a positive normal number (zero, denormal, infinite, NaN):
+    /// the run could not advance.
+    pub fn check(&self) -> Result<()> {
+        if self.dt > 0.0 && self.dt.is_normal() {
+            return Ok(());
+        }
+        Err(Error::case(
+            &self.key,
+            format!(
+                "the time step dt = {:e} ({}) is not a positive normal number, so the run \
+                 could not advance; change {}",
+                self.dt, self.from, self.key
+            ),
+        ))
+    }
+
+    /// `steps` (computed in f64 from a run length set by the keys `run`) as a count of at
+    /// most [`MAX_STEPS`], else an error naming the run's keys and the step's.
+    pub fn count(&self, steps: f64, run: &str) -> Result<u64> {
+        step_count(steps).ok_or_else(|| {
+            Error::case(
+                &self.key,
+                format!(
+                    "{run} needs {steps:.3e} steps of dt = {:.4e} ({}), above the limit of \
+                     {MAX_STEPS} steps per run; raise the time step (change {}) or shorten \
+                     the run",
+                    self.dt, self.from, self.key
+                ),
+            )
+        })
+    }
+
+    /// The whole steps that cover `time` (set by the keys `run`), checked as [`Self::count`].
+    pub fn steps(&self, time: f64, run: &str) -> Result<u64> {
+        self.count((time / self.dt).ceil(), run)
+    }
+}
+
+/// The case keys that set the SDPD box limit called `which` (a name of [`Limits::min`]),
+/// the first the one to change.
+pub fn limit_keys(which: &str) -> &'static str {
+    match which {
+        "CFL (sound)" => "sdpd.c, sdpd.h",
+        "viscous" => "sdpd.eta, sdpd.h, sdpd.rho0",
+        "friction" => "sdpd.eta, sdpd.zeta, sdpd.h",
+        "force" => "sdpd.c, sdpd.h",
+        "bond" => "micro.network.k_s, sdpd.mass",
+        _ => "time.dt_factor",
+    }
+}
 
 /// The individual limits [time].
 #[derive(Debug, Clone, Copy, PartialEq)]
