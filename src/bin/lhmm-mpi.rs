@@ -63,7 +63,7 @@ fn run(cli: &Cli, world: &World) -> Result<()> {
         );
     }
     if cli.check {
-        let plan = scene::plan(&case)?;
+        let plan = scene::plan(&case, &scene::memory::Machine::probe(world))?;
         if world.rank() == 0 {
             print!("{plan}");
             println!("case OK");

@@ -11,6 +11,7 @@ pub mod checkpoint;
 pub mod cli;
 pub mod fields;
 pub mod h5;
+pub mod lock;
 pub mod measured;
 pub mod output;
 pub mod overrides;

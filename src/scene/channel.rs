@@ -246,6 +246,24 @@ fn plan_in<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
     Ok(lines)
 }
 
+/// Fluid and wall particles of the case's channel in `dim` dimensions, its kernel support h
+/// and lattice spacing dx (nothing built: the memory estimate).
+pub fn counts(case: &Case, dim: usize) -> Result<(usize, usize, f64, f64)> {
+    let c = case
+        .channel
+        .as_ref()
+        .ok_or_else(|| Error::case("channel", "scene `channel` needs [channel]"))?;
+    let p = params(case, c);
+    let n_fluid = match dim {
+        2 => fluid_count::<2>(&p),
+        _ => fluid_count::<3>(&p),
+    };
+    let dx = p.height / p.ny.max(1) as f64;
+    let layers = p.h_factor.ceil() as usize;
+    let n_wall = n_fluid / p.ny.max(1) * layers * 2;
+    Ok((n_fluid, n_wall, p.h_factor * dx, dx))
+}
+
 /// The channel parameters of a case.
 fn params(case: &Case, c: &crate::io::case::ChannelSpec) -> ChannelParams {
     let sd = case.macro_medium();

@@ -25,12 +25,15 @@ use std::time::Instant;
 /// coupled one macro rank per [`MACRO_PARTICLES_PER_RANK`] particles (at least one, at most
 /// every rank): the micro simulations dominate the cost, so few macro ranks suffice.
 pub fn macro_ranks(case: &Case, world: &World, n_macro: usize) -> usize {
+    macro_ranks_of(case, world.size(), n_macro)
+}
+
+/// [`macro_ranks`] for a run on `ranks` ranks (no MPI needed: the memory estimate).
+pub fn macro_ranks_of(case: &Case, ranks: usize, n_macro: usize) -> usize {
     match case.run.macro_ranks {
         Some(m) => m,
-        None if case.is_coupled() => n_macro
-            .div_ceil(MACRO_PARTICLES_PER_RANK)
-            .clamp(1, world.size()),
-        None => world.size(),
+        None if case.is_coupled() => n_macro.div_ceil(MACRO_PARTICLES_PER_RANK).clamp(1, ranks),
+        None => ranks,
     }
 }
 

@@ -6,6 +6,7 @@ pub mod channel;
 pub mod checkpoints;
 pub mod coupled;
 pub mod form;
+pub mod memory;
 pub mod model_shear;
 pub mod periodic;
 pub mod regions;
@@ -14,12 +15,14 @@ pub mod setup;
 pub mod tensile;
 
 use crate::io::case::SceneKind;
+use crate::io::lock::OutLock;
 use crate::io::output::{prepare_dir, write_json};
 use crate::io::Case;
 use crate::micro::stress::batch_mean_stderr;
 use crate::parallel::World;
 use crate::sdpd::kernel::Kernel;
 use crate::{Error, Result};
+use memory::Machine;
 use periodic::ReplicaResult;
 use serde_json::json;
 use std::fmt;
@@ -56,16 +59,21 @@ pub struct RunOptions {
 }
 
 /// Validate the physics of a case (time-step limits included) and compute its derived
-/// quantities without running.
-pub fn plan(case: &Case) -> Result<Plan> {
-    match case.dim {
+/// quantities without running. Its memory on `machine` is estimated first, from the keys
+/// alone, and a case that cannot fit is refused before anything is built.
+pub fn plan(case: &Case, machine: &Machine) -> Result<Plan> {
+    let memory = memory::estimate(case, machine.ranks)?;
+    memory::check(&memory, machine)?;
+    let mut plan = match case.dim {
         2 => plan_dim::<2>(case),
         3 => plan_dim::<3>(case),
         d => Err(Error::case(
             "dim",
             format!("{d} is not supported; allowed: 2, 3"),
         )),
-    }
+    }?;
+    plan.lines.extend(memory::plan_lines(&memory, machine));
+    Ok(plan)
 }
 
 fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
@@ -90,9 +98,6 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
     let pairs = sys.pairs.len();
     let widths = sys.cell.widths();
     let (limit, which) = s.limits.min();
-    // Per particle: position, velocity, force (D each), mass, density, pressure; per pair:
-    // two indices, r_ij, r, F; per candidate: two indices and an image (with the skin).
-    let bytes = n * (3 * D + 3) * 8 + pairs * (8 + 8 * D + 16) + pairs * 2 * 10;
     let mut lines = vec![
         ("scene".into(), format!("{:?}", case.scene).to_lowercase()),
         ("dimension".into(), D.to_string()),
@@ -119,10 +124,6 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
         ("dt limits".into(), s.limits.to_string()),
         ("binding limit".into(), format!("{which} {limit:.4e}")),
         ("dt".into(), format!("{:.6e} ({})", sys.dt(), s.dt_origin)),
-        (
-            "memory per replica".into(),
-            format!("{:.1} MB", bytes as f64 / 1e6),
-        ),
     ];
     if s.steps > 0 {
         lines.push(("steps".into(), s.steps.to_string()));
@@ -179,6 +180,11 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
 
 /// Run a case on `world`: replica r runs on rank r mod size; rank 0 writes the run-level
 /// outputs (`case.toml`, `summary.json`). Every rank returns the same outcome.
+///
+/// The output directory belongs to this run while it runs: rank 0 takes its lock
+/// ([`OutLock`]) before anything in it is written or removed and releases it on every way
+/// out of this function (the process then ends with `std::process::exit`, which runs no
+/// destructor).
 pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
     let start = Instant::now();
     if opts.restart.is_some() && case.scene != SceneKind::Tensile {
@@ -190,14 +196,73 @@ pub fn run(case: &Case, opts: &RunOptions, world: &World) -> Result<()> {
             ),
         ));
     }
-    prepare_dir(&opts.out_dir)?;
-    // Every rank checks the plan (it is deterministic), so a refused plan stops them all
-    // instead of leaving the others waiting for rank 0; rank 0 logs it.
-    let plan = plan(case)?;
-    if world.rank() == 0 {
-        std::fs::write(opts.out_dir.join("case.toml"), &opts.resolved_case_toml)?;
-        log::info!("plan:\n{plan}");
+    let machine = Machine::probe(world);
+    let lock = prepare(case, opts, world, &machine)?;
+    let outcome = run_scene(case, opts, world, start);
+    if let Some(lock) = lock {
+        lock.release();
+        log_peak_memory(case, &machine);
     }
+    outcome
+}
+
+/// Rank 0's peak resident memory against its estimate, so that the estimate can be judged
+/// on real runs (README "Memory").
+fn log_peak_memory(case: &Case, machine: &Machine) {
+    let estimate = memory::estimate(case, machine.ranks).map(|e| e.rank0());
+    if let (Some(peak), Ok(est)) = (memory::peak_resident(), estimate) {
+        log::info!(
+            "memory: peak resident {} on rank 0 (VmHWM; estimated {})",
+            memory::human(peak),
+            memory::human(est)
+        );
+    }
+}
+
+/// Rank 0 checks the plan (memory included; it is deterministic, so one rank suffices and
+/// the others need not build the system too), creates the output directory, takes its
+/// lock and writes `case.toml`; its outcome is broadcast, so a refused plan or a busy
+/// directory stops every rank (with rank 0's exit code) before any output is touched.
+fn prepare(
+    case: &Case,
+    opts: &RunOptions,
+    world: &World,
+    machine: &Machine,
+) -> Result<Option<OutLock>> {
+    let mine = match world.rank() {
+        0 => prepare_rank0(case, opts, machine).map(Some),
+        _ => Ok(None),
+    };
+    let status = world.broadcast_status(mine.as_ref().map_or_else(Error::exit_code, |_| 0));
+    if status != 0 && world.rank() != 0 {
+        return Err(Error::from_code(
+            status,
+            "rank 0 refused to start the run (its message is above)",
+        ));
+    }
+    let lock = mine?;
+    prepare_dir(&opts.out_dir)?;
+    Ok(lock)
+}
+
+/// Rank 0's part of [`prepare`]; the lock is released by its drop if `case.toml` cannot be
+/// written.
+fn prepare_rank0(case: &Case, opts: &RunOptions, machine: &Machine) -> Result<OutLock> {
+    let plan = plan(case, machine)?;
+    prepare_dir(&opts.out_dir)?;
+    let lock = OutLock::acquire(&opts.out_dir)?;
+    log::info!("plan:\n{plan}");
+    std::fs::write(opts.out_dir.join("case.toml"), &opts.resolved_case_toml).map_err(|e| {
+        Error::Io(format!(
+            "cannot write `{}`: {e}",
+            opts.out_dir.join("case.toml").display()
+        ))
+    })?;
+    Ok(lock)
+}
+
+/// The scene itself, in a directory prepared by [`prepare`].
+fn run_scene(case: &Case, opts: &RunOptions, world: &World, start: Instant) -> Result<()> {
     // Scenes on micro models collect their final figures; the periodic box scenes below
     // also write per-replica thermodynamics.
     let micro_scene = match case.scene {

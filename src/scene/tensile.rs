@@ -83,7 +83,7 @@ pub fn params(case: &Case) -> Result<TensileParams> {
 
 /// The micro model of each fluid particle from `micro.regions` and its initial position
 /// (warnings for empty regions logged when `log`).
-fn assignment(case: &Case, p: &TensileParams, log: bool) -> Result<Assignment> {
+pub(crate) fn assignment(case: &Case, p: &TensileParams, log: bool) -> Result<Assignment> {
     let regions = case.micro.as_ref().map_or(&[][..], |m| &m.regions[..]);
     if regions.is_empty() {
         return Ok(Assignment::uniform());
