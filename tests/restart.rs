@@ -201,19 +201,17 @@ fn sigterm_and_sigusr1_leave_a_checkpoint_that_restarts() {
             .unwrap();
         // Into the stepping loop (its first checkpoint written), then the signal to the
         // launched process (mpirun forwards SIGUSR1 to every rank; srun signals every task).
-        let start = Instant::now();
-        while checkpoints(&d).is_empty() && start.elapsed() < Duration::from_secs(60) {
-            if child.try_wait().unwrap().is_some() {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(2));
-        }
+        let started = wait_until(&mut child, || !checkpoints(&d).is_empty());
+        assert!(
+            started,
+            "{signal}: the run ended before its first checkpoint"
+        );
         let sent = Command::new("kill")
             .args([signal, &child.id().to_string()])
             .status()
             .unwrap();
         assert!(sent.success());
-        let (code, log) = wait(child, Duration::from_secs(60));
+        let (code, log) = wait(child, HANG_LIMIT);
         assert_eq!(code, Some(5), "exit code after {signal}:\n{log}");
         assert!(log.contains("stopped by SIGTERM/SIGUSR1"), "{log}");
         assert!(
@@ -230,9 +228,72 @@ fn sigterm_and_sigusr1_leave_a_checkpoint_that_restarts() {
     }
 }
 
+/// Generous limit on any one run of this file: only to tell a hang from an exit, never to
+/// decide an outcome.
+const HANG_LIMIT: Duration = Duration::from_secs(300);
+
+/// Poll until `done` holds (true) or `child` has exited (false); panics after
+/// [`HANG_LIMIT`].
+fn wait_until(child: &mut Child, mut done: impl FnMut() -> bool) -> bool {
+    let start = Instant::now();
+    loop {
+        if done() {
+            return true;
+        }
+        if child.try_wait().unwrap().is_some() {
+            return false;
+        }
+        if start.elapsed() > HANG_LIMIT {
+            let _ = child.kill();
+            panic!("lhmm-mpi made no progress within {HANG_LIMIT:?}");
+        }
+        std::thread::sleep(Duration::from_micros(500));
+    }
+}
+
+/// The step of the newest complete checkpoint in `out` (0: none yet).
+fn newest_step(out: &Path) -> u64 {
+    checkpoints(out)
+        .iter()
+        .filter_map(|p| {
+            let name = p.file_stem()?.to_str()?;
+            name.strip_prefix("checkpoint-")?.parse().ok()
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+/// Whether a checkpoint is being written in `out` (its `.h5.tmp` exists).
+fn writing(out: &Path) -> bool {
+    std::fs::read_dir(out.join("checkpoints"))
+        .map(|r| {
+            r.flatten()
+                .any(|e| e.file_name().to_string_lossy().ends_with(".h5.tmp"))
+        })
+        .unwrap_or(false)
+}
+
+/// kill -9 the run of `child` at once: its ranks (mpirun's children) and `child` itself.
+fn kill_9(child: &mut Child) {
+    let children = Command::new("pgrep")
+        .args(["-P", &child.id().to_string()])
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+        .unwrap_or_default();
+    let pids: Vec<&str> = children.split_whitespace().collect();
+    if !pids.is_empty() {
+        let _ = Command::new("kill").arg("-9").args(&pids).status();
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
 #[test]
 fn kill_9_at_any_moment_leaves_a_checkpoint_that_restarts() {
     let full = reference();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(full.join("summary.json")).unwrap()).unwrap();
+    let steps = summary["final"]["steps"].as_u64().expect("final.steps");
     // A checkpoint after every step, so most of the run is spent writing them.
     let every = [
         "--set",
@@ -240,7 +301,11 @@ fn kill_9_at_any_moment_leaves_a_checkpoint_that_restarts() {
         "--set",
         "checkpoint.keep=2",
     ];
-    let (mut restarted, mut mid_write, mut none_yet) = (0, 0, 0);
+    // Every kill moment is set by the run's own progress, never by the clock: kill k waits
+    // for the checkpoint of a step drawn from the first 80% of the run, and every other
+    // kill then for the next checkpoint's `.h5.tmp` (a kill while it is being written).
+    // Every kill thus finds a complete checkpoint, on any machine and under any load.
+    let (mut restarted, mut mid_write, mut finished) = (0, 0, 0);
     let mut lcg: u64 = 0x2545_f491_4f6c_dd1d;
     for k in 0..20 {
         let ranks = 1 + k % 2;
@@ -250,52 +315,41 @@ fn kill_9_at_any_moment_leaves_a_checkpoint_that_restarts() {
             .stdout(Stdio::null())
             .spawn()
             .unwrap();
-        let start = Instant::now();
-        while !d.join("tensile.csv").exists() && start.elapsed() < Duration::from_secs(60) {
-            std::thread::sleep(Duration::from_millis(1));
-        }
         lcg = lcg
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        let delay = Duration::from_micros((lcg >> 33) % 400_000);
-        std::thread::sleep(delay);
-        // kill -9 every process of the run (the ranks are mpirun's children).
-        let children = Command::new("pgrep")
-            .args(["-P", &child.id().to_string()])
-            .output()
-            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
-            .unwrap_or_default();
-        for pid in children.split_whitespace() {
-            let _ = Command::new("kill").args(["-9", pid]).status();
-        }
-        let _ = child.kill();
-        let _ = child.wait();
-        let tmp = std::fs::read_dir(d.join("checkpoints"))
-            .map(|r| {
-                r.flatten()
-                    .any(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
-            })
-            .unwrap_or(false);
-        if d.join("summary.json").exists() {
-            continue; // finished before the kill
-        }
-        if checkpoints(&d).is_empty() {
-            none_yet += 1;
+        let target = 1 + (lcg >> 33) % (steps * 4 / 5);
+        let in_write = k % 2 == 1;
+        let reached = wait_until(&mut child, || {
+            newest_step(&d) >= target && (!in_write || writing(&d))
+        });
+        kill_9(&mut child);
+        let tmp = writing(&d);
+        if !reached || d.join("summary.json").exists() {
+            finished += 1; // ended before the moment came (it never should)
             continue;
         }
+        assert!(
+            !checkpoints(&d).is_empty(),
+            "kill {k} at step {target}: no complete checkpoint left"
+        );
         mid_write += usize::from(tmp);
         let log = run_ok(1, &d, &["--restart", "latest"]);
         assert!(log.contains("restarted from"), "{log}");
-        assert_same_outputs(full, &d, &format!("restart after kill -9 number {k}"));
+        assert_same_outputs(
+            full,
+            &d,
+            &format!("restart after kill -9 number {k} (at step {target} of {steps})"),
+        );
         restarted += 1;
     }
     eprintln!(
         "kill -9: {restarted} of 20 restarted bit for bit, {mid_write} of them killed while \
-         writing a checkpoint, {none_yet} killed before the first"
+         writing a checkpoint, {finished} finished before their moment"
     );
     assert!(
-        restarted >= 12,
-        "only {restarted} of 20 kills left a checkpoint"
+        restarted >= 18,
+        "only {restarted} of 20 kills came while the run was going"
     );
     assert!(mid_write >= 1, "no kill hit a checkpoint being written");
 }
@@ -310,7 +364,7 @@ fn restart_from(name: &str, ckpt: &Path, extra: &[&str]) -> (Option<i32>, String
         .stdout(Stdio::null())
         .spawn()
         .unwrap();
-    let (code, log) = wait(child, Duration::from_secs(120));
+    let (code, log) = wait(child, HANG_LIMIT);
     assert!(!log.contains("panicked"), "{name}: panic\n{log}");
     (code, log)
 }
