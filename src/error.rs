@@ -59,6 +59,17 @@ impl Error {
         }
     }
 
+    /// The message without its kind.
+    pub fn message(&self) -> String {
+        match self {
+            Error::Io(m) | Error::Numerics(m) | Error::Parallel(m) | Error::Interrupted(m) => {
+                m.clone()
+            }
+            Error::Case { message, .. } => message.clone(),
+            relayed @ Error::Relayed { .. } => relayed.to_string(),
+        }
+    }
+
     /// The same error with `what: ` before its message (where it happened).
     pub fn context(self, what: &str) -> Self {
         let add = |m: String| format!("{what}: {m}");
@@ -138,6 +149,25 @@ pub fn set_end_job(end: fn(i32) -> !, rank: usize, ranks: usize) {
     let _ = END_JOB.set((end, rank, ranks));
 }
 
+/// Files this process removes when it ends the job abruptly (its output directory's lock).
+static REMOVE_AT_END: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Remove `path` if this process ends the job through [`end_job`] (`keep = false` undoes).
+pub fn remove_at_end(path: &std::path::Path, keep: bool) {
+    if let Ok(mut v) = REMOVE_AT_END.lock() {
+        v.retain(|p| p != path);
+        if !keep {
+            v.push(path.to_path_buf());
+        }
+    }
+}
+
+fn remove_files() {
+    if let Ok(v) = REMOVE_AT_END.lock() {
+        v.iter().for_each(|p| drop(std::fs::remove_file(p)));
+    }
+}
+
 /// Whether this process is one of several ranks.
 fn several() -> bool {
     END_JOB.get().is_some_and(|&(_, _, ranks)| ranks > 1)
@@ -163,6 +193,7 @@ pub fn end_job_shared(e: Error, sync: impl FnOnce()) -> Error {
         return e;
     };
     print(&e, rank, ranks);
+    remove_files();
     sync();
     end(e.exit_code())
 }
@@ -184,6 +215,7 @@ pub fn end_job(e: &Error) -> ! {
         std::process::exit(e.exit_code())
     };
     print(e, rank, ranks);
+    remove_files();
     end(e.exit_code())
 }
 

@@ -60,7 +60,7 @@ fn run(cli: &Cli, world: &World) -> Result<()> {
         );
     }
     if cli.check {
-        let plan = scene::plan(&case)?;
+        let plan = scene::plan(&case, &scene::memory::Machine::probe(world))?;
         let restart = cli
             .restart
             .as_deref()

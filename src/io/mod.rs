@@ -13,6 +13,7 @@ pub mod cli;
 pub mod fault;
 pub mod fields;
 pub mod h5;
+pub mod lock;
 pub mod measured;
 pub mod output;
 pub mod overrides;

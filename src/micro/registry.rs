@@ -213,10 +213,7 @@ fn load_saved<const D: usize>(net: &mut Network<D>, pattern: &str, id: u64) -> R
     let path = pattern.replace("{r}", &id.to_string());
     let state = read_state(Path::new(&path))?;
     net.restore(&state).map_err(|e| {
-        let why = match e {
-            Error::Io(m) | Error::Numerics(m) | Error::Parallel(m) | Error::Interrupted(m) => m,
-            Error::Case { message, .. } => message,
-        };
+        let why = e.message();
         Error::case(
             LOAD_KEY,
             format!(
