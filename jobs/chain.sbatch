@@ -105,7 +105,7 @@ explain() {
         0) echo "finished" ;;
         2) echo "bad input (case or command line): fix the case, see the error above" ;;
         3) echo "numerical stop (the message above names the particle, step and cause)" ;;
-        4) echo "I/O or parallel failure (file system, MPI, a rank lost)" ;;
+        4) echo "I/O or parallel failure (file system, MPI, a rank lost; the message above names the rank and file): the newest checkpoint is intact, resubmit once fixed" ;;
         5) echo "interrupted by the time limit after writing a checkpoint" ;;
         *) echo "unexpected exit code $1 (killed, or the launcher failed)" ;;
     esac

@@ -267,3 +267,42 @@ fn faults_on_two_ranks_exit_4_and_restart() {
 fn faults_on_three_ranks_exit_4_and_restart() {
     matrix(3);
 }
+
+/// A real full disk where the machine allows a mount: a 1 MiB tmpfs as `--out` holds the
+/// first checkpoint (0.59 MB) but not the second. Exit 4 on 1 and 2 ranks, the error once,
+/// and the newest checkpoint, copied to a disk with room, restarts bit for bit.
+#[test]
+fn a_full_tmpfs_ends_the_job_with_exit_4_and_the_checkpoint_restarts() {
+    for ranks in [1, 2] {
+        let mnt = scratch(&format!("tmpfs-{ranks}"));
+        std::fs::create_dir_all(&mnt).unwrap();
+        let mounted = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
+            .arg(&mnt)
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if !mounted {
+            eprintln!("skipped: this machine does not allow a tmpfs mount (the injected faults cover the same points)");
+            return;
+        }
+        let out = mnt.join("run");
+        let e = run(command(ranks, &out, &[]));
+        let copy = scratch(&format!("tmpfs-copy-{ranks}"));
+        let copied = Command::new("cp").arg("-a").arg(&out).arg(&copy).status();
+        let _ = Command::new("umount").arg(&mnt).status();
+        assert!(e.code.is_some(), "{ranks} rank(s): hung on a full disk:\n{}", e.log);
+        assert_eq!(e.code, Some(4), "{ranks} rank(s): exit code on a full disk\n{}", e.log);
+        let errors = e.log.lines().filter(|l| l.starts_with("error")).count();
+        assert_eq!(errors, 1, "{ranks} rank(s): the error once\n{}", e.log);
+        assert!(e.log.contains("No space left on device") || e.log.contains("H5Dwrite"), "{}", e.log);
+        assert!(copied.is_ok_and(|s| s.success()));
+        let restarted = run(command(ranks, &copy, &["--restart", "latest"]));
+        assert_eq!(restarted.code, Some(0), "restart after a full disk\n{}", restarted.log);
+        assert_same_outputs(reference(), &copy, &format!("full tmpfs on {ranks} rank(s)"));
+        eprintln!(
+            "full tmpfs on {ranks} rank(s): exit 4, {:.2} s from the message to the exit",
+            e.error_to_exit.unwrap_or(f64::NAN)
+        );
+    }
+}
