@@ -356,3 +356,36 @@ fn lhmm_check(case: &str, sets: &[&str]) -> std::process::Output {
     }
     cmd.output().unwrap()
 }
+
+/// The film given as an experiment states it (mm, mm/s, or a strain rate in 1/s) is the
+/// film given in model numbers: the resolved case and the stress curve agree.
+#[test]
+fn a_film_in_mm_and_mm_per_s_is_the_film_in_model_numbers() {
+    // One model length 0.5 mm, one model time 2 s: d0 = 1 -> 0.5 mm, L0 = 4 -> 2 mm,
+    // V = 0.25 -> 0.0625 mm/s, V/L0 = 0.03125 1/s.
+    let units = ["units.length=5e-4", "units.time=2.0", SHORT];
+    let model = run(TENSILE, &units, "film-model");
+    for (tag, pull) in [("mm-s", "\"0.0625 mm/s\""), ("rate", "\"0.03125 1/s\"")] {
+        let mut sets = units.to_vec();
+        let speed = format!("tensile.pull_speed={pull}");
+        sets.extend(["tensile.width=\"0.5 mm\"", "tensile.length=\"2mm\"", &speed]);
+        let physical = run(TENSILE, &sets, &format!("film-{tag}"));
+        let resolved = |d: &Path| -> toml::Table {
+            std::fs::read_to_string(d.join("case.toml")).unwrap().parse().unwrap()
+        };
+        let (a, b) = (resolved(&model), resolved(&physical));
+        for key in ["width", "length", "pull_speed"] {
+            let (x, y) = (a["tensile"][key].as_float(), b["tensile"][key].as_float());
+            let (x, y) = (x.unwrap(), y.unwrap());
+            assert!((x - y).abs() <= 1e-12 * x, "{tag}: tensile.{key} {x} against {y}");
+        }
+        let (h, rows_a) = table(&model.join("tensile.csv"));
+        let (_, rows_b) = table(&physical.join("tensile.csv"));
+        assert_eq!(rows_a.len(), rows_b.len(), "{tag}: samples");
+        let k = col(&h, "stress");
+        for (ra, rb) in rows_a.iter().zip(&rows_b) {
+            let (x, y) = (num(&ra[k]), num(&rb[k]));
+            assert!((x - y).abs() <= 1e-9 * x.abs().max(1e-9), "{tag}: stress {x} against {y}");
+        }
+    }
+}

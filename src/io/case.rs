@@ -373,10 +373,12 @@ pub enum RemedyKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TensileSpec {
-    /// Initial film width d0 [length].
+    /// Initial film width d0 [length]; or with a unit, "5 mm" (m, cm, mm, um; needs
+    /// units.length).
     #[serde(default = "one")]
     pub width: f64,
-    /// Gauge length L0 between the wall surfaces [length].
+    /// Gauge length L0 between the wall surfaces [length]; or with a unit, "5 mm" (needs
+    /// units.length).
     #[serde(default = "default_gauge")]
     pub length: f64,
     /// Fluid particles across the width (spacing dx = width / nx).
@@ -385,7 +387,9 @@ pub struct TensileSpec {
     /// Kernel support radius in particle spacings (h = h_factor dx).
     #[serde(default = "default_h_factor")]
     pub h_factor: f64,
-    /// Pull speed V of the top wall along +y [length/time].
+    /// Pull speed V of the top wall along +y [length/time]; or with a unit, "0.01 mm/s"
+    /// (length/s, /min, /h; needs units.length and units.time), or as the strain rate V/L0,
+    /// "0.002 1/s" (needs units.time).
     pub pull_speed: f64,
     /// How the fluid starts: `rest` (the walls start impulsively) or `extension` (in the
     /// homogeneous extension V/L0 at constant volume, no start-up transient).

@@ -17,6 +17,7 @@ pub mod lock;
 pub mod measured;
 pub mod output;
 pub mod overrides;
+pub mod quantity;
 pub mod reference;
 pub mod validate;
 
@@ -116,7 +117,8 @@ pub fn case_from_str(text: &str, origin: &str) -> Result<Case> {
 }
 
 /// Check a table against the key reference, deserialise it and validate the values.
-pub fn case_from_table(table: Table) -> Result<Case> {
+pub fn case_from_table(mut table: Table) -> Result<Case> {
+    quantity::resolve(&mut table)?;
     validate::check_table(&table)?;
     let case: Case = table.try_into().map_err(|e: toml::de::Error| {
         // The structural check should have caught everything serde can reject; this is

@@ -1032,14 +1032,14 @@ pub const KEYS: &[KeyDoc] = &[
         Float,
         Some("1.0"),
         "> 0",
-        "Initial film width d0 [length].",
+        r#"Initial film width d0 [length]; or with a unit, "5 mm" (m, cm, mm, um; needs units.length)."#,
     ),
     key(
         "tensile.length",
         Float,
         Some("4.0"),
         "> 0, at least 4 particle rows and 2 h",
-        "Gauge length L0 between the wall surfaces [length].",
+        r#"Gauge length L0 between the wall surfaces [length]; or with a unit, "5 mm" (needs units.length)."#,
     ),
     key(
         "tensile.nx",
@@ -1059,7 +1059,7 @@ pub const KEYS: &[KeyDoc] = &[
         "tensile.pull_speed",
         Float,
         "> 0 and <= 0.1 sdpd.c (Mach number <= 0.1)",
-        "Pull speed V of the top wall along +y [length/time].",
+        r#"Pull speed V of the top wall along +y [length/time]; or with a unit, "0.01 mm/s" (length/s, /min, /h; needs units.length and units.time), or as the strain rate V/L0, "0.002 1/s" (needs units.time)."#,
     ),
     key(
         "tensile.eta_p",
