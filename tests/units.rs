@@ -371,13 +371,19 @@ fn a_film_in_mm_and_mm_per_s_is_the_film_in_model_numbers() {
         sets.extend(["tensile.width=\"0.5 mm\"", "tensile.length=\"2mm\"", &speed]);
         let physical = run(TENSILE, &sets, &format!("film-{tag}"));
         let resolved = |d: &Path| -> toml::Table {
-            std::fs::read_to_string(d.join("case.toml")).unwrap().parse().unwrap()
+            std::fs::read_to_string(d.join("case.toml"))
+                .unwrap()
+                .parse()
+                .unwrap()
         };
         let (a, b) = (resolved(&model), resolved(&physical));
         for key in ["width", "length", "pull_speed"] {
             let (x, y) = (a["tensile"][key].as_float(), b["tensile"][key].as_float());
             let (x, y) = (x.unwrap(), y.unwrap());
-            assert!((x - y).abs() <= 1e-12 * x, "{tag}: tensile.{key} {x} against {y}");
+            assert!(
+                (x - y).abs() <= 1e-12 * x,
+                "{tag}: tensile.{key} {x} against {y}"
+            );
         }
         let (h, rows_a) = table(&model.join("tensile.csv"));
         let (_, rows_b) = table(&physical.join("tensile.csv"));
@@ -385,7 +391,10 @@ fn a_film_in_mm_and_mm_per_s_is_the_film_in_model_numbers() {
         let k = col(&h, "stress");
         for (ra, rb) in rows_a.iter().zip(&rows_b) {
             let (x, y) = (num(&ra[k]), num(&rb[k]));
-            assert!((x - y).abs() <= 1e-9 * x.abs().max(1e-9), "{tag}: stress {x} against {y}");
+            assert!(
+                (x - y).abs() <= 1e-9 * x.abs().max(1e-9),
+                "{tag}: stress {x} against {y}"
+            );
         }
     }
 }

@@ -168,10 +168,16 @@ mod tests {
             ("width = \"5 mm/s\"", "not a length"),
         ] {
             let e = resolve(&mut case(tensile)).unwrap_err().to_string();
-            assert!(e.contains("tensile.") && e.contains(needle), "{tensile}: {e}");
+            assert!(
+                e.contains("tensile.") && e.contains(needle),
+                "{tensile}: {e}"
+            );
         }
         let mut t: Table = "[tensile]\nwidth = \"5 mm\"\n".parse().unwrap();
         let e = resolve(&mut t).unwrap_err().to_string();
-        assert!(e.contains("tensile.width") && e.contains("units.length"), "{e}");
+        assert!(
+            e.contains("tensile.width") && e.contains("units.length"),
+            "{e}"
+        );
     }
 }
