@@ -609,6 +609,45 @@ fn the_psa_production_jobs_render_for_every_case() {
             );
         }
     }
+    // The production calibration of AD1 is a job too.
+    let cal = std::fs::read_to_string(dir.join("calibrate-ad1.sbatch")).unwrap();
+    assert!(cal.contains("cases/psa/production/calibrate-ad1.toml"));
+    assert!(
+        text(&out.stderr).contains("uncalibrated"),
+        "{}",
+        text(&out.stderr)
+    );
+    // With a finished calibration the AD1 jobs take its network: the SAOS job through
+    // --set, the tensile job runs its calibrated case.
+    let caldir = temp_dir("psa-cal");
+    std::fs::write(
+        caldir.join("calibration.json"),
+        r#"{"chosen": {"k_s": 61.94, "c_d": 4}}"#,
+    )
+    .unwrap();
+    let prod =
+        std::fs::read_to_string(Path::new(ROOT).join("cases/psa/production/ad1-tensile.toml"));
+    let calibrated = prod.unwrap().replace("k_s = 55.87", "k_s = 61.94");
+    std::fs::write(caldir.join("calibrated-tensile.toml"), calibrated).unwrap();
+    let jobs2 = dir.join("calibrated");
+    let out2 = Command::new(Path::new(ROOT).join("scripts/psa-study"))
+        .current_dir(ROOT)
+        .args(["--jobs"])
+        .arg(&jobs2)
+        .arg("--calibration")
+        .arg(&caldir)
+        .args(["--nodes", "2", "--binary", BIN])
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .output()
+        .expect("run scripts/psa-study");
+    assert!(out2.status.success(), "{}", text(&out2.stderr));
+    let saos = std::fs::read_to_string(jobs2.join("ad1-saos.sbatch")).unwrap();
+    assert!(saos.contains("micro.network.k_s=61.94") && saos.contains("micro.network.c_d=4"));
+    let tensile = std::fs::read_to_string(jobs2.join("ad1-tensile.sbatch")).unwrap();
+    assert!(tensile.contains("calibrated-tensile.toml"), "{tensile}");
+    let ad2 = std::fs::read_to_string(jobs2.join("ad2-saos.sbatch")).unwrap();
+    assert!(!ad2.contains("micro.network.k_s"), "only AD1 is calibrated");
     // An option psa-study does not know and render-job refuses stops it with exit 2.
     let bad = Command::new(Path::new(ROOT).join("scripts/psa-study"))
         .current_dir(ROOT)
