@@ -90,16 +90,17 @@ fn run(cli: &Cli, world: &World) -> Result<()> {
 
 /// The exit code of a failed run, its message printed once. Input errors are found alike
 /// on every rank, and a stop on a signal is decided together: rank 0 prints them. A failure
-/// shared at an agreement point is printed by the failing rank only (the others hold
-/// [`Error::Relayed`]). Two kinds end the job at once instead of through MPI_Finalize: a
+/// shared at an agreement point is printed by the lowest failing rank only (the others
+/// hold [`Error::Relayed`]). Two kinds end the job at once instead of through MPI_Finalize: a
 /// failure no other rank knows of (the others may wait for this rank for ever), and any
 /// I/O failure (exit 4): after a failed write HDF5's own cleanup at MPI_Finalize can crash
 /// (exit 139 instead of 4).
 fn end(e: &Error, world: &World) -> i32 {
     let (rank, alone) = (world.rank(), world.size() == 1);
-    let agreed = matches!(e, Error::Case { .. } | Error::Interrupted(_));
-    let shared = agreed || alone || lhmm::error::is_shared();
-    match (e.exit_code(), shared) {
+    let shared = lhmm::error::is_shared();
+    // Found alike on every rank, without an agreement.
+    let alike = !shared && matches!(e, Error::Case { .. } | Error::Interrupted(_));
+    match (e.exit_code(), shared || alike || alone) {
         (4, true) => {
             lhmm::error::end_job_shared(e.clone(), || world.barrier());
         }
@@ -107,9 +108,10 @@ fn end(e: &Error, world: &World) -> i32 {
         _ => {}
     }
     match e {
-        _ if agreed && rank != 0 => {}
         Error::Relayed { .. } => {}
-        _ if agreed || alone => eprintln!("error: {e}"),
+        _ if alike && rank != 0 => {}
+        Error::Case { .. } | Error::Interrupted(_) => eprintln!("error: {e}"),
+        _ if alone => eprintln!("error: {e}"),
         _ => eprintln!("error (rank {rank}): {e}"),
     }
     e.exit_code()

@@ -128,42 +128,37 @@ where
         ),
     };
     let payload = payload.map_err(|e| Error::Parallel(e.to_string()))?;
-    let mut status = 0;
+    // The lowest failing rank and its exit code: its own error there, Relayed elsewhere,
+    // so the message is printed once.
+    let mut first: Option<(usize, i32)> = None;
+    let mut undecodable = None;
     let mut results = None;
     if let Some(all) = world.gather_strings(&payload) {
         let mut out = Vec::with_capacity(n);
         for (rank, text) in all.iter().enumerate() {
             match serde_json::from_str::<Payload<T>>(text) {
                 Ok(Ok(v)) => out.extend(v),
-                Ok(Err((code, msg))) => {
-                    if rank != 0 {
-                        log::error!("rank {rank}: {msg}");
-                    }
-                    status = code;
-                }
+                Ok(Err((code, _))) => drop(first.get_or_insert((rank, code))),
                 Err(e) => {
-                    log::error!("rank {rank}: undecodable result: {e}");
-                    status = 4;
+                    undecodable = Some(format!("the result of rank {rank} is undecodable: {e}"));
+                    first.get_or_insert((0, 4));
                 }
             }
         }
         out.sort_by_key(|(t, _)| *t);
         results = Some(out.into_iter().map(|(_, v)| v).collect());
     }
-    let status = world.broadcast_status(status);
-    if status != 0 || local_err.is_some() {
-        crate::error::mark_shared();
+    let status = world.broadcast_status(first.map_or(0, |(r, c)| r as i32 * 16 + c));
+    if status == 0 {
+        return Ok(results);
     }
-    if let Some(e) = local_err {
-        return Err(e);
-    }
-    if status != 0 {
-        return Err(Error::from_code(
-            status,
-            "a task on another rank stopped the run (its message is above)",
-        ));
-    }
-    Ok(results)
+    crate::error::mark_shared();
+    let (rank, code) = ((status / 16) as usize, status % 16);
+    Err(match (local_err, undecodable) {
+        (Some(e), _) if rank == world.rank() => e,
+        (_, Some(m)) if rank == world.rank() => Error::Parallel(m),
+        _ => Error::Relayed { code, rank },
+    })
 }
 
 impl World {

@@ -230,11 +230,14 @@ fn prepare(
         _ => Ok(None),
     };
     let status = world.broadcast_status(mine.as_ref().map_or_else(Error::exit_code, |_| 0));
-    if status != 0 && world.rank() != 0 {
-        return Err(Error::from_code(
-            status,
-            "rank 0 refused to start the run (its message is above)",
-        ));
+    if status != 0 {
+        crate::error::mark_shared();
+        if world.rank() != 0 {
+            return Err(Error::Relayed {
+                code: status,
+                rank: 0,
+            });
+        }
     }
     let lock = mine?;
     prepare_dir(&opts.out_dir)?;

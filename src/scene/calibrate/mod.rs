@@ -698,7 +698,14 @@ fn share<T: Serialize + serde::de::DeserializeOwned>(
     let all = world.all_gather_strings(&text);
     match serde_json::from_str::<Payload<T>>(&all[0]) {
         Ok(Ok(v)) => Ok(v),
-        Ok(Err((code, msg))) => Err(Error::from_code(code, &msg)),
+        Ok(Err((code, msg))) => {
+            // Every rank knows; rank 0 prints it.
+            crate::error::mark_shared();
+            match world.rank() {
+                0 => Err(Error::from_code(code, msg)),
+                _ => Err(Error::Relayed { code, rank: 0 }),
+            }
+        }
         Err(e) => Err(Error::Parallel(format!(
             "rank 0's calibration did not decode: {e}"
         ))),
