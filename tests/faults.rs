@@ -291,15 +291,37 @@ fn a_full_tmpfs_ends_the_job_with_exit_4_and_the_checkpoint_restarts() {
         let copy = scratch(&format!("tmpfs-copy-{ranks}"));
         let copied = Command::new("cp").arg("-a").arg(&out).arg(&copy).status();
         let _ = Command::new("umount").arg(&mnt).status();
-        assert!(e.code.is_some(), "{ranks} rank(s): hung on a full disk:\n{}", e.log);
-        assert_eq!(e.code, Some(4), "{ranks} rank(s): exit code on a full disk\n{}", e.log);
+        assert!(
+            e.code.is_some(),
+            "{ranks} rank(s): hung on a full disk:\n{}",
+            e.log
+        );
+        assert_eq!(
+            e.code,
+            Some(4),
+            "{ranks} rank(s): exit code on a full disk\n{}",
+            e.log
+        );
         let errors = e.log.lines().filter(|l| l.starts_with("error")).count();
         assert_eq!(errors, 1, "{ranks} rank(s): the error once\n{}", e.log);
-        assert!(e.log.contains("No space left on device") || e.log.contains("H5Dwrite"), "{}", e.log);
+        assert!(
+            e.log.contains("No space left on device") || e.log.contains("H5Dwrite"),
+            "{}",
+            e.log
+        );
         assert!(copied.is_ok_and(|s| s.success()));
         let restarted = run(command(ranks, &copy, &["--restart", "latest"]));
-        assert_eq!(restarted.code, Some(0), "restart after a full disk\n{}", restarted.log);
-        assert_same_outputs(reference(), &copy, &format!("full tmpfs on {ranks} rank(s)"));
+        assert_eq!(
+            restarted.code,
+            Some(0),
+            "restart after a full disk\n{}",
+            restarted.log
+        );
+        assert_same_outputs(
+            reference(),
+            &copy,
+            &format!("full tmpfs on {ranks} rank(s)"),
+        );
         eprintln!(
             "full tmpfs on {ranks} rank(s): exit 4, {:.2} s from the message to the exit",
             e.error_to_exit.unwrap_or(f64::NAN)
