@@ -152,6 +152,9 @@ else
 fi
 
 # A checkpoint in OUT means an earlier link was interrupted: continue from the newest.
+# The earlier link has ended (this one starts only after it), so an output lock it left
+# (killed past its time limit, perhaps on another node) is stale: remove it.
+rm -f "$OUT/lhmm-mpi.lock"
 RESTART=()
 if compgen -G "$OUT/checkpoints/checkpoint-*.h5" >/dev/null; then
     RESTART=(--restart latest)
