@@ -566,8 +566,14 @@ fn one(
         p.eta_p
     };
     if writes && p.eta > eta_p {
+        // The film's medium is [macro] when the case has one, else [sdpd].
+        let key = if case.macro_.is_some() {
+            "macro.eta"
+        } else {
+            "sdpd.eta"
+        };
         log::warn!(
-            "tensile: most of the viscosity is the SPH pair friction (sdpd.eta = {} > the \
+            "tensile: most of the viscosity is the SPH pair friction ({key} = {} > the \
              polymer viscosity {eta_p}); its stress at a free surface is not the Newtonian \
              one (measured: the tensile stress 35% below 4 eta V/L with sdpd.zeta = 0), so \
              carry the viscosity by the polymer (tensile.eta_p or the micro model)",
