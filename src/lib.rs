@@ -2,6 +2,8 @@
 //! (LHMM) for pressure-sensitive adhesives.
 //!
 //! Layout (mirrors DESIGN.md §2):
+//! - [`geometry`]: vectors, matrices and the deforming periodic cell;
+//! - [`state`]: the saved state of a micro simulation (checkpoint arrays);
 //! - [`sdpd`]: kernels, neighbour search, pair forces, integrator — shared by both scales;
 //! - [`micro`]: the deforming periodic cell, the Irving–Kirkwood stress and the micro models
 //!   behind the `MicroModel` seam;
@@ -19,12 +21,14 @@
 pub mod continuum;
 pub mod coupling;
 pub mod error;
+pub mod geometry;
 pub mod io;
 pub mod linalg;
 pub mod micro;
 pub mod parallel;
 pub mod scene;
 pub mod sdpd;
+pub mod state;
 pub mod units;
 
 pub use error::{Error, Result};

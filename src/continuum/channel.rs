@@ -10,8 +10,8 @@
 
 use super::comm::Comm;
 use super::system::{ContinuumSystem, Material, Particles, Setup, Wall};
+use crate::geometry::Vector;
 use crate::io::case::KernelKind;
-use crate::micro::cell::Vector;
 use crate::sdpd::eos::Tait;
 use crate::sdpd::kernel::AnyKernel;
 use crate::{Error, Result};

@@ -11,7 +11,7 @@
 //! micro broken-bond fraction and kind.
 //! Pressures (and anything else derived per particle) are recomputed on the ghosts.
 
-use crate::micro::cell::{Matrix, Vector};
+use crate::geometry::{Matrix, Vector};
 
 /// The slab geometry along axis 1.
 #[derive(Debug, Clone, Copy, PartialEq)]

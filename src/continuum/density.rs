@@ -17,7 +17,7 @@
 //! symmetric under i <-> j), so the rate of the summation density is reproduced exactly,
 //! pair by pair.
 
-use crate::micro::cell::Vector;
+use crate::geometry::Vector;
 use crate::sdpd::neighbor::PairList;
 
 /// Fill `out` (one entry per particle) with dd_i/dt = - sum_j F_ij r_ij . v_ij over the half

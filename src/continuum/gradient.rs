@@ -23,8 +23,8 @@
 //! Both i and j of a pair receive the same tensor F_ij v_ij (x) r_ij (it is even under
 //! i <-> j), weighted by the volume of the other particle.
 
+use crate::geometry::{Matrix, Vector};
 use crate::linalg::symmetric_eigenvalues;
-use crate::micro::cell::{Matrix, Vector};
 use crate::sdpd::neighbor::PairList;
 
 /// How the velocity gradient is estimated.

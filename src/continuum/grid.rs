@@ -12,7 +12,7 @@
 //! forces accumulated on a particle are the same floating-point sums on any number of
 //! ranks: results are bit-identical between decompositions.
 
-use crate::micro::cell::Vector;
+use crate::geometry::Vector;
 use crate::sdpd::neighbor::PairList;
 use crate::{Error, Result};
 

@@ -68,8 +68,8 @@
 //! where (particle position), when (time, strain) and what to change.
 
 use super::system::ContinuumSystem;
+use crate::geometry::{Matrix, Vector};
 use crate::linalg::symmetric_eigen;
-use crate::micro::cell::{Matrix, Vector};
 use crate::sdpd::kernel::{AnyKernel, Kernel};
 use crate::{Error, Result};
 

@@ -72,7 +72,7 @@ use super::decomp::{Record, Slabs};
 use super::gradient::{apply_correction, GradientOptions, GradientStats};
 use super::grid::{PairGrid, SKIP_TOGETHER, WANTED};
 use super::remedy::Remedy;
-use crate::micro::cell::{Matrix, Vector};
+use crate::geometry::{Matrix, Vector};
 use crate::sdpd::eos::Tait;
 use crate::sdpd::kernel::{AnyKernel, Kernel};
 use crate::sdpd::neighbor::PairList;

@@ -60,8 +60,8 @@ use super::decomp::Record;
 use super::gradient::GradientOptions;
 use super::remedy::{ArtificialStress, ClumpGuard, ClumpStats, Remedy, Shifting};
 use super::system::{ContinuumSystem, Material, Particles, Setup, Wall};
+use crate::geometry::Vector;
 use crate::io::case::KernelKind;
-use crate::micro::cell::Vector;
 use crate::sdpd::eos::Tait;
 use crate::sdpd::kernel::{AnyKernel, Kernel};
 use crate::{Error, Result};
@@ -618,7 +618,7 @@ pub trait PolymerSource<const D: usize> {
     fn update(&mut self, film: &mut Film<D>) -> Result<()>;
     /// This source's part of a checkpoint at macro step `step`: its micro simulations (the
     /// workers told to write theirs) and its own progress as JSON. Default: nothing.
-    fn checkpoint(&mut self, _step: u64) -> Result<(crate::io::checkpoint::MicroStates, String)> {
+    fn checkpoint(&mut self, _step: u64) -> Result<(crate::state::MicroStates, String)> {
         Ok((Vec::new(), String::new()))
     }
     /// Continue from the progress `state` saved by [`Self::checkpoint`] (the micro

@@ -7,7 +7,7 @@
 
 use super::transport::{CHECKPOINT, FAILED, GO, STOP};
 use super::Scaling;
-use crate::micro::cell::Matrix;
+use crate::geometry::Matrix;
 use crate::micro::model::MicroModel;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
@@ -167,7 +167,7 @@ impl<const D: usize> MicroBatch<D> {
     }
 
     /// The complete state of every micro simulation held, by id (for checkpoints).
-    pub fn states(&self) -> crate::io::checkpoint::MicroStates {
+    pub fn states(&self) -> crate::state::MicroStates {
         self.models
             .iter()
             .map(|(id, m)| (*id, m.save().to_bytes()))

@@ -9,7 +9,7 @@ use super::batch::Outcome;
 use super::batch::{failed_by, failed_message, pack_request, unpack_reply, Answer, MicroBatch};
 use super::placement::Placement;
 use super::transport::{CouplingTransport, CHECKPOINT, FAILED, GO, SIGNALLED, STOP};
-use crate::micro::cell::Matrix;
+use crate::geometry::Matrix;
 use crate::{Error, Result};
 use std::time::Instant;
 

@@ -19,7 +19,7 @@ pub mod coupler;
 pub mod placement;
 pub mod transport;
 
-use crate::micro::cell::Matrix;
+use crate::geometry::Matrix;
 
 /// The scaling between the scales.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -201,8 +201,7 @@ pub struct Header {
     pub scene_state: String,
 }
 
-/// Saved micro simulations: (macro particle id, state bytes).
-pub type MicroStates = Vec<(u64, Vec<u8>)>;
+pub use crate::state::MicroStates;
 
 /// One rank's part of a checkpoint. Worker-only ranks leave the macro parts empty.
 #[derive(Debug, Clone, Default)]

@@ -21,7 +21,7 @@
 //! Thresholds come in macro units in cases (`coupling.adaptive`); the micro ones are those
 //! divided by tau_m (L' = dev(L)/tau_m).
 
-use crate::micro::cell::Matrix;
+use crate::geometry::Matrix;
 use crate::micro::maxwell::Maxwell;
 use crate::micro::model::{BoxSnapshot, MicroModel, ModelState, StressAverage, SwitchStatus};
 use crate::{Error, Result};

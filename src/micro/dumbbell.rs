@@ -39,7 +39,7 @@
 //! FENE-P up to the shared O(N^-1/2) Peterlin factor), so it is honest also in transients,
 //! where a time-batch error would be inflated by the trend.
 
-use crate::micro::cell::{expm, Matrix, Vector};
+use crate::geometry::{expm, Matrix, Vector};
 use crate::micro::model::{MicroModel, ModelState, StressAverage};
 use crate::micro::oldroyd_b::ucm_propagate;
 use crate::micro::stress::{batch_mean_stderr, deviatoric};

@@ -14,7 +14,7 @@
 //! the Boltzmann superposition of a history that another model continues (see
 //! [`crate::micro::adaptive`]).
 
-use crate::micro::cell::Matrix;
+use crate::geometry::Matrix;
 use crate::micro::model::{MicroModel, ModelState, StressAverage};
 use crate::micro::oldroyd_b::convected_propagate;
 use crate::micro::stress::deviatoric;

@@ -3,7 +3,7 @@
 //! bonds with at most c_d bonds each. Formation follows Zohravi et al.: gel particles that
 //! come within a capture distance bond while both have fewer than c_d bonds.
 
-use crate::micro::cell::Matrix;
+use crate::geometry::Matrix;
 use crate::micro::model::{BoxSnapshot, MicroModel, ModelState, StressAverage};
 use crate::micro::stress::{batch_mean_stderr, deviatoric, StressMean, StressParts};
 use crate::sdpd::bonds::{Bonds, Morse};
@@ -467,8 +467,8 @@ fn check_bonds_on_gel(b: &Bonds, gel: &[bool], c_d: usize) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::{Cell, Vector};
     use crate::io::case::KernelKind;
-    use crate::micro::cell::{Cell, Vector};
     use crate::sdpd::eos::Tait;
     use crate::sdpd::fluid::Fluid;
     use crate::sdpd::gauss::Ziggurat;

@@ -1,7 +1,7 @@
 //! `none`: no polymer stress. For Newtonian validation and the cheap parts of a scene; it
 //! only keeps the micro time so that schedules and checkpoints treat it like any model.
 
-use crate::micro::cell::Matrix;
+use crate::geometry::Matrix;
 use crate::micro::model::{MicroModel, ModelState, StressAverage};
 use crate::{Error, Result};
 

@@ -8,7 +8,7 @@
 //! obeys a homogeneous linear system of size 2 D^2 + 1. One matrix exponential of it gives
 //! both the end state and the exact time integral, hence the exact span average.
 
-use crate::micro::cell::Matrix;
+use crate::geometry::Matrix;
 use crate::micro::model::{MicroModel, ModelState, StressAverage};
 use crate::micro::stress::deviatoric;
 use crate::{Error, Result};

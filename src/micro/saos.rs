@@ -11,7 +11,7 @@
 //! The reported moduli are the means of the per-cycle values and their standard errors over
 //! cycles.
 
-use crate::micro::cell::Matrix;
+use crate::geometry::Matrix;
 use crate::micro::model::MicroModel;
 use crate::micro::stress::batch_mean_stderr;
 use crate::{Error, Result};

@@ -4,7 +4,7 @@
 //! t = sigma . n); for simple shear v_x = gamma_dot y the shear stress is sigma_xy.
 //! The contributions are kept apart for diagnostics.
 
-use crate::micro::cell::Matrix;
+use crate::geometry::Matrix;
 use crate::sdpd::forces::PairVirial;
 
 /// One stress sample split by contribution [pressure units].

@@ -888,7 +888,7 @@ impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
         self.noise.last
     }
 
-    fn checkpoint(&mut self, step: u64) -> Result<(crate::io::checkpoint::MicroStates, String)> {
+    fn checkpoint(&mut self, step: u64) -> Result<(crate::state::MicroStates, String)> {
         self.coupler.begin_checkpoint(step)?;
         let state = CoupledState {
             coupling: self.coupler.state(),

@@ -5,9 +5,9 @@
 //! small), which the coupling needs for alpha and beta.
 
 use super::setup::{self, Schedule};
+use crate::geometry::Vector;
 use crate::io::output::{replica_file, Csv};
 use crate::io::Case;
-use crate::micro::cell::Vector;
 use crate::micro::registry;
 use crate::micro::stress::batch_mean_stderr;
 use crate::parallel::World;

@@ -3,10 +3,10 @@
 //! the replica's averages.
 
 use super::setup::{self, Setup};
+use crate::geometry::Matrix;
 use crate::io::case::SceneKind;
 use crate::io::output::{replica_file, Csv};
 use crate::io::Case;
-use crate::micro::cell::Matrix;
 use crate::micro::stress::{batch_mean_stderr, deviatoric, StressMean, StressParts};
 use crate::Result;
 use serde::{Deserialize, Serialize};

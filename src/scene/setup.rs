@@ -1,9 +1,9 @@
 //! Turn a validated case into a ready periodic SDPD system: lattice, fluid, random stream,
 //! velocities, the time step (checked against the stability limits) and the imposed flow.
 
+use crate::geometry::{Cell, Matrix, Vector};
 use crate::io::case::{BoxOrientation, ModelKind};
 use crate::io::Case;
-use crate::micro::cell::{Cell, Matrix, Vector};
 use crate::sdpd::bonds::Morse;
 use crate::sdpd::eos::Tait;
 use crate::sdpd::fluid::Fluid;

@@ -3,7 +3,7 @@
 //! irreversibly when r > r_break. The exponent has an implicit unit length, so r0 and
 //! r_break are in the micro length unit. Stiffness at r0 is 2 K_s.
 
-use crate::micro::cell::{Cell, Matrix, Vector};
+use crate::geometry::{Cell, Matrix, Vector};
 use crate::{Error, Result};
 
 /// Morse bond parameters.

@@ -8,7 +8,7 @@ use super::neighbor::PairList;
 use super::noise::Stream;
 use super::particles::Particles;
 use super::viscous::{newtonian_virial, pair_friction};
-use crate::micro::cell::{Matrix, Vector};
+use crate::geometry::{Matrix, Vector};
 
 /// Pair virial sum_{i<j} f_ij (x) r_ij by force family [energy]: element (a, b) is
 /// f_a r_b, so the stress -(1/V) W has the force component first and the plane normal

@@ -7,7 +7,7 @@
 //! lattice image follow from it, so a pair is found once per image and no minimum-image
 //! convention is needed (and nothing breaks when a cell is only 2 cutoffs wide).
 
-use crate::micro::cell::{Cell, Matrix, Vector};
+use crate::geometry::{Cell, Matrix, Vector};
 
 /// Interacting pairs (r_ij < h) in structure-of-arrays form.
 #[derive(Debug, Clone, Default)]

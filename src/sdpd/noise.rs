@@ -10,7 +10,7 @@
 //! and a central one matching b e e^T: the same law, fewer normals, and each friction part
 //! has its own noise, which the reported stress needs ([`PairNoise::virial`]).
 
-use crate::micro::cell::{Matrix, Vector};
+use crate::geometry::{Matrix, Vector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -142,7 +142,7 @@ mod tests {
         let (w, dt) = (0.8, 0.01f64);
         let mut rng = stream(3, 9);
         let n = 400_000;
-        let mut cov = crate::micro::cell::Matrix::<D>::zeros();
+        let mut cov = crate::geometry::Matrix::<D>::zeros();
         for _ in 0..n {
             let f = noise
                 .pair_force(w, 1.0 / dt.sqrt(), &e, Ziggurat::get(), &mut rng)
@@ -151,8 +151,7 @@ mod tests {
             cov += f * f.transpose();
         }
         cov /= n as f64;
-        let expect = (crate::micro::cell::Matrix::<D>::identity() * fr.a
-            + e * e.transpose() * fr.b)
+        let expect = (crate::geometry::Matrix::<D>::identity() * fr.a + e * e.transpose() * fr.b)
             * (2.0 * kbt * dt * w);
         let err = (cov - expect).abs().max() / expect.abs().max();
         assert!(

@@ -1,6 +1,6 @@
 //! Structure-of-arrays particle storage.
 
-use crate::micro::cell::Vector;
+use crate::geometry::Vector;
 
 /// SDPD particles, one array per attribute.
 ///

@@ -10,8 +10,8 @@ use super::neighbor::{PairList, VerletList};
 use super::noise::Stream;
 use super::particles::Particles;
 use super::timestep::Limits;
-use crate::micro::cell::{expm, Cell, Matrix, Vector};
-use crate::micro::model::ModelState;
+use crate::geometry::{expm, Cell, Matrix, Vector};
+use crate::state::ModelState;
 use crate::{Error, Result};
 use std::time::Instant;
 

@@ -18,7 +18,7 @@
 //! the noise is reported alike, scaled by 1/sqrt 2 so its covariance stays 2 kBT times the
 //! reported response ([`crate::sdpd::noise::PairNoise::virial`]).
 
-use crate::micro::cell::{Matrix, Vector};
+use crate::geometry::{Matrix, Vector};
 
 /// Friction coefficients of the Español–Revenga pair friction.
 #[derive(Debug, Clone, Copy, PartialEq)]
