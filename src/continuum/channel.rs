@@ -11,9 +11,9 @@
 use super::comm::Comm;
 use super::system::{ContinuumSystem, Material, Particles, Setup, Wall};
 use crate::geometry::Vector;
-use crate::io::case::KernelKind;
 use crate::sdpd::eos::Tait;
 use crate::sdpd::kernel::AnyKernel;
+use crate::sdpd::kernel::KernelKind;
 use crate::{Error, Result};
 
 /// Parameters of a channel run.

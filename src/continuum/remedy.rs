@@ -436,7 +436,7 @@ impl ClumpGuard {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::case::KernelKind;
+    use crate::sdpd::kernel::KernelKind;
 
     fn stress() -> ArtificialStress {
         let k = AnyKernel::new(KernelKind::WendlandC2, 2, 3.0);

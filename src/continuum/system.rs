@@ -629,7 +629,7 @@ impl<const D: usize> ContinuumSystem<D> {
         for (id, pi) in stresses {
             if let Some(&i) = index.get(&id) {
                 let old = &mut self.polymer_stress[i];
-                *old = crate::coupling::filter_step(old, &pi, w);
+                *old = filter_step(old, &pi, w);
             }
         }
     }
@@ -1173,6 +1173,15 @@ impl<const D: usize> ContinuumSystem<D> {
         }
         self.wall_force = saved_wall_force;
         Ok(())
+    }
+}
+
+/// One filter step: `old` moved the fraction `w` towards `new` (exactly `new` for w = 1).
+pub fn filter_step<const D: usize>(old: &Matrix<D>, new: &Matrix<D>, w: f64) -> Matrix<D> {
+    if w >= 1.0 {
+        *new
+    } else {
+        old + (new - old) * w
     }
 }
 

@@ -19,6 +19,7 @@ pub mod coupler;
 pub mod placement;
 pub mod transport;
 
+pub use crate::continuum::system::filter_step;
 use crate::geometry::Matrix;
 
 /// The scaling between the scales.
@@ -50,15 +51,6 @@ pub fn filter_weight(span: f64, tau_f: f64) -> f64 {
         1.0 - (-span / tau_f).exp()
     } else {
         1.0
-    }
-}
-
-/// One filter step: `old` moved the fraction `w` towards `new` (exactly `new` for w = 1).
-pub fn filter_step<const D: usize>(old: &Matrix<D>, new: &Matrix<D>, w: f64) -> Matrix<D> {
-    if w >= 1.0 {
-        *new
-    } else {
-        old + (new - old) * w
     }
 }
 

@@ -12,6 +12,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::sdpd::kernel::KernelKind;
+
 /// A whole case file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -759,16 +761,6 @@ pub enum BoxOrientation {
     /// every Hencky strain 2 ln(phi) = 0.9624, so the lattice-reduction remap keeps the
     /// cell wide at any strain (Kraynik & Reinelt 1992; Todd & Daivis 1998).
     KraynikReinelt,
-}
-
-/// Smoothing kernels.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum KernelKind {
-    /// Lucy (1977) quartic kernel, what the paper's authors use.
-    Lucy,
-    /// Wendland C2, robust against the pairing instability.
-    WendlandC2,
 }
 
 /// The SDPD fluid (Español & Revenga 2003).

@@ -468,11 +468,11 @@ fn check_bonds_on_gel(b: &Bonds, gel: &[bool], c_d: usize) -> Result<()> {
 mod tests {
     use super::*;
     use crate::geometry::{Cell, Vector};
-    use crate::io::case::KernelKind;
     use crate::sdpd::eos::Tait;
     use crate::sdpd::fluid::Fluid;
     use crate::sdpd::gauss::Ziggurat;
     use crate::sdpd::kernel::AnyKernel;
+    use crate::sdpd::kernel::KernelKind;
     use crate::sdpd::particles::{lattice, Particles};
 
     fn fluid_box(n: usize, seed: u64, dt: f64) -> System<2> {

@@ -1,8 +1,17 @@
 //! Smoothing kernels behind one small trait. Both are normalised in 2D and 3D; `h` is the
 //! support radius (the interaction cutoff), not a smoothing length.
 
-use crate::io::case::KernelKind;
 use std::f64::consts::PI;
+
+/// Smoothing kernels (the case reads them through `crate::io::case::KernelKind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KernelKind {
+    /// Lucy (1977) quartic kernel, what the paper's authors use.
+    Lucy,
+    /// Wendland C2, robust against the pairing instability.
+    WendlandC2,
+}
 
 /// A radial smoothing kernel with compact support `h`.
 pub trait Kernel {

@@ -629,7 +629,7 @@ fn saved_words<const N: usize>(st: &ModelState, name: &str) -> Result<[u64; N]> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::case::KernelKind;
+    use crate::sdpd::kernel::KernelKind;
     use crate::sdpd::{eos::Tait, kernel::AnyKernel, noise};
 
     fn lone_particle<const D: usize>(r0: Vector<D>, l: Matrix<D>, dt: f64) -> System<D> {

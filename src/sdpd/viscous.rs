@@ -74,7 +74,7 @@ pub fn newtonian_virial<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::case::KernelKind;
+    use crate::sdpd::kernel::KernelKind;
     use crate::sdpd::kernel::{AnyKernel, Kernel};
     use std::f64::consts::PI;
 
