@@ -9,8 +9,8 @@
 //! the response is close to affine.
 
 use lhmm::io::case_from_str;
-use lhmm::micro::registry;
 use lhmm::micro::saos::oscillate;
+use lhmm::scene::registry;
 
 /// The top frequency [1/time].
 const OMEGA: f64 = 30.0;

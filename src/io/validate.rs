@@ -1636,7 +1636,7 @@ fn validate_maxwell(x: &MaxwellSpec) -> Result<()> {
              micro.maxwell.g, lambda (and eta_s), not both",
         ));
     }
-    crate::micro::registry::maxwell_spectrum(x).map(|_| ())
+    crate::scene::registry::maxwell_spectrum(x).map(|_| ())
 }
 
 fn validate_oldroyd_b(o: &OldroydBSpec) -> Result<()> {

@@ -1,5 +1,5 @@
 //! Microscale: the [`model::MicroModel`] seam and its models (one file each, registered in
-//! [`registry`]), the deforming periodic cell, the Irving–Kirkwood stress and the SAOS
+//! `crate::scene::registry`), the deforming periodic cell, the Irving–Kirkwood stress and the SAOS
 //! analysis.
 
 pub mod adaptive;
@@ -10,6 +10,5 @@ pub mod model;
 pub mod network;
 pub mod none;
 pub mod oldroyd_b;
-pub mod registry;
 pub mod saos;
 pub mod stress;

@@ -2,7 +2,7 @@
 //! advances its own persistent state, and returns the time-averaged polymeric stress
 //! (deviatoric, tension positive, force component first: traction sigma.n) with its
 //! standard error. Implementations live one per file beside this one and are registered in
-//! [`crate::micro::registry::build`].
+//! `crate::scene::registry::build`.
 
 use crate::geometry::{Matrix, Vector};
 use crate::Result;

@@ -6,8 +6,8 @@ use crate::io::output::write_json;
 use crate::io::Case;
 use crate::micro::model::MicroModel;
 use crate::micro::network::NetworkStats;
-use crate::micro::registry;
 use crate::parallel::World;
+use crate::scene::registry;
 use crate::Result;
 use std::path::Path;
 

@@ -10,6 +10,7 @@ pub mod memory;
 pub mod model_shear;
 pub mod periodic;
 pub mod regions;
+pub mod registry;
 pub mod saos;
 pub mod setup;
 pub mod tensile;
@@ -65,7 +66,7 @@ pub struct RunOptions {
 pub fn plan(case: &Case, machine: &Machine) -> Result<Plan> {
     let memory = memory::estimate(case, machine.ranks)?;
     memory::check(&memory, machine)?;
-    crate::micro::registry::check_saved_networks(case)?;
+    crate::scene::registry::check_saved_networks(case)?;
     let mut plan = match case.dim {
         2 => plan_dim::<2>(case),
         3 => plan_dim::<3>(case),

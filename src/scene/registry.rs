@@ -1,4 +1,4 @@
-//! Build the micro model a case names. A new model is one file beside this one plus one arm
+//! Build the micro model a case names. A new model is one file in `src/micro` plus one arm
 //! here.
 
 use crate::io::case::{MaxwellSpec, ModelKind, NetworkSpec, SpringKind};
