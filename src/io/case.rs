@@ -10,6 +10,7 @@
 //! here means updating `io/reference.rs` too: `tests/case_reference.rs` fails until both
 //! agree (key set, defaults, doc text).
 
+use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 
 pub use crate::sdpd::kernel::KernelKind;
@@ -128,6 +129,79 @@ impl Case {
                 time: u.time,
                 stress: u.stress,
             })
+    }
+
+    /// Whether the scene has a macroscale whose particles carry micro simulations: scene
+    /// `channel` with a [micro] model other than `none`, or with model `none` and a
+    /// [coupling] table (the coupling path with zero polymer stress, a check of the path).
+    pub fn is_coupled(&self) -> bool {
+        matches!(self.scene, SceneKind::Channel | SceneKind::Tensile)
+            && self
+                .micro
+                .as_ref()
+                .is_some_and(|m| m.model != ModelKind::None || self.coupling.is_some())
+    }
+
+    /// The zero-shear polymer viscosity eta'_p and relaxation time lambda of the micro
+    /// model, where they are its parameters (`oldroyd_b`, `dumbbell`).
+    pub fn micro_parameters(&self) -> Option<(f64, f64)> {
+        let micro = self.micro.as_ref()?;
+        match micro.model {
+            ModelKind::OldroydB => micro.oldroyd_b.as_ref().map(|o| (o.eta_p, o.lambda)),
+            ModelKind::Dumbbell => micro.dumbbell.as_ref().map(|d| (d.eta_p, d.lambda)),
+            ModelKind::None | ModelKind::Network | ModelKind::Maxwell => None,
+        }
+    }
+
+    /// The macro polymer viscosity eta_p = alpha eta'_p of a coupled case, when the micro
+    /// model's eta'_p is known (given as coupling.eta_p_micro, or a closed-form parameter).
+    pub fn macro_polymer_viscosity(&self) -> Option<f64> {
+        let micro = self.micro.as_ref()?;
+        let known = match micro.model {
+            ModelKind::None => Some(0.0),
+            _ => self.micro_parameters().map(|(eta_p, _)| eta_p),
+        };
+        let eta_p = self.coupling.as_ref()?.eta_p_micro.or(known)?;
+        Some(self.coupling_scaling().ok()?.alpha * eta_p)
+    }
+
+    /// alpha and tau_m of a coupled case: alpha as given, or from beta as
+    /// alpha = beta eta/((1 - beta) eta'_p) with eta'_p given or known from the model.
+    pub fn coupling_scaling(&self) -> Result<crate::coupling::Scaling> {
+        let c = self
+            .coupling
+            .as_ref()
+            .ok_or_else(|| Error::case("coupling", "this scene needs a [coupling] table"))?;
+        let alpha = match (c.alpha, c.beta) {
+            (Some(a), _) => a,
+            (None, Some(beta)) => {
+                let known = self.micro_parameters().map(|(eta_p, _)| eta_p);
+                let eta_p = c.eta_p_micro.or(known).ok_or_else(|| {
+                    Error::case(
+                        "coupling.eta_p_micro",
+                        "coupling.beta needs the micro model's zero-shear polymer viscosity: \
+                         measure it with the micro `shear` scene and give \
+                         coupling.eta_p_micro (or give coupling.alpha)",
+                    )
+                })?;
+                beta * self.macro_medium().eta / ((1.0 - beta) * eta_p)
+            }
+            (None, None) => {
+                return Err(Error::case(
+                    "coupling.alpha",
+                    "give exactly one of coupling.alpha and coupling.beta",
+                ))
+            }
+        };
+        Ok(crate::coupling::Scaling {
+            alpha,
+            tau_m: c
+                .tau_m
+                .unwrap_or(match (c.gamma_dot_max, c.micro_gamma_dot_max) {
+                    (Some(a), Some(b)) => a / b,
+                    _ => 1.0,
+                }),
+        })
     }
 }
 
