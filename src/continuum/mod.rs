@@ -27,6 +27,7 @@ pub mod density;
 pub mod gradient;
 pub mod grid;
 pub mod remedy;
+pub mod remedy_ops;
 pub mod system;
 pub mod tensile;
 pub mod waters_king;

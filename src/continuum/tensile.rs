@@ -58,7 +58,8 @@
 use super::comm::Comm;
 use super::decomp::Record;
 use super::gradient::GradientOptions;
-use super::remedy::{ArtificialStress, ClumpGuard, ClumpStats, Remedy, Shifting};
+use super::remedy::{ArtificialStress, Remedy, Shifting};
+use super::remedy_ops::{ClumpGuard, ClumpStats};
 use super::system::{ContinuumSystem, Material, Particles, Setup, Wall};
 use crate::geometry::Vector;
 use crate::sdpd::eos::Tait;
