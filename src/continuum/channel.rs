@@ -10,10 +10,10 @@
 
 use super::comm::Comm;
 use super::system::{ContinuumSystem, Material, Particles, Setup, Wall};
-use crate::io::case::KernelKind;
-use crate::micro::cell::Vector;
+use crate::geometry::Vector;
 use crate::sdpd::eos::Tait;
 use crate::sdpd::kernel::AnyKernel;
+use crate::sdpd::kernel::KernelKind;
 use crate::{Error, Result};
 
 /// Parameters of a channel run.

@@ -13,9 +13,9 @@ use crate::coupling::coupler::{Coupler, CouplingState};
 use crate::coupling::placement::Placement;
 use crate::io::checkpoint::Checkpoint;
 use crate::io::Case;
-use crate::micro::registry;
 use crate::parallel::{Roles, World};
 use crate::scene::regions::Assignment;
+use crate::scene::registry;
 use crate::Result;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -888,7 +888,7 @@ impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
         self.noise.last
     }
 
-    fn checkpoint(&mut self, step: u64) -> Result<(crate::io::checkpoint::MicroStates, String)> {
+    fn checkpoint(&mut self, step: u64) -> Result<(crate::state::MicroStates, String)> {
         self.coupler.begin_checkpoint(step)?;
         let state = CoupledState {
             coupling: self.coupler.state(),

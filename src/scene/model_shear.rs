@@ -5,12 +5,12 @@
 //! small), which the coupling needs for alpha and beta.
 
 use super::setup::{self, Schedule};
+use crate::geometry::Vector;
 use crate::io::output::{replica_file, Csv};
 use crate::io::Case;
-use crate::micro::cell::Vector;
-use crate::micro::registry;
 use crate::micro::stress::batch_mean_stderr;
 use crate::parallel::World;
+use crate::scene::registry;
 use crate::sdpd::system::Timings;
 use crate::Result;
 use serde::{Deserialize, Serialize};
