@@ -1139,3 +1139,61 @@ impl Default for RunSpec {
         }
     }
 }
+
+impl MaxwellSpec {
+    /// The spectrum of this table: fitted to its `saos` curve
+    /// ([`crate::micro::maxwell::fit_spectrum`]) or its given modes.
+    pub fn spectrum(&self) -> crate::Result<crate::micro::maxwell::Spectrum> {
+        let s = match &self.saos {
+            Some(path) => {
+                let key = "micro.maxwell.saos";
+                let m = super::measured::Measured::read_as(std::path::Path::new(path), key)?;
+                let points: Vec<_> = (0..m.omega.len())
+                    .map(|k| (m.omega[k], m.g_storage[k], m.g_loss[k]))
+                    .collect();
+                crate::micro::maxwell::fit_spectrum(&points)?
+            }
+            None => {
+                if self.g.is_empty() || self.g.len() != self.lambda.len() {
+                    return Err(crate::Error::case(
+                        "micro.maxwell.g",
+                        format!(
+                            "give micro.maxwell.saos or modes: g and lambda of equal, non-zero \
+                             length (got {} and {})",
+                            self.g.len(),
+                            self.lambda.len()
+                        ),
+                    ));
+                }
+                crate::micro::maxwell::Spectrum {
+                    eta_s: self.eta_s,
+                    modes: self
+                        .g
+                        .iter()
+                        .copied()
+                        .zip(self.lambda.iter().copied())
+                        .collect(),
+                }
+            }
+        };
+        s.check("micro.maxwell")?;
+        Ok(s)
+    }
+}
+
+impl SaosSpec {
+    /// The frequencies of the sweep: `omegas`, or `n_omega` log-spaced from `omega_min` to
+    /// `omega_max` [1/time].
+    pub fn frequencies(&self) -> crate::Result<Vec<f64>> {
+        match (&self.omegas, self.omega_min, self.omega_max, self.n_omega) {
+            (Some(w), ..) => Ok(w.clone()),
+            (None, Some(lo), Some(hi), Some(n)) => {
+                Ok(crate::micro::saos::log_frequencies(lo, hi, n))
+            }
+            _ => Err(crate::Error::case(
+                "saos.omegas",
+                "give omegas or omega_min, omega_max, n_omega",
+            )),
+        }
+    }
+}

@@ -1103,7 +1103,7 @@ impl Case {
             )
         })?;
         validate_saos(saos)?;
-        let omegas = crate::scene::saos::frequencies(saos)?;
+        let omegas = saos.frequencies()?;
         if omegas.len() < 2 {
             return Err(Error::case(
                 if saos.omegas.is_some() {
@@ -1218,11 +1218,7 @@ impl Case {
                 }
             }
         }
-        crate::scene::calibrate::check_measured(self)?;
-        crate::scene::calibrate::check_sweep_from(self)?;
-        if let Some(t) = &c.tensile_case {
-            crate::scene::calibrate::load_tensile_case(std::path::Path::new(t))?;
-        }
+        // The files it reads are checked by the scene's plan (scene::calibrate).
         Ok(())
     }
 
@@ -1563,7 +1559,7 @@ fn validate_maxwell(x: &MaxwellSpec) -> Result<()> {
              micro.maxwell.g, lambda (and eta_s), not both",
         ));
     }
-    crate::scene::registry::maxwell_spectrum(x).map(|_| ())
+    x.spectrum().map(|_| ())
 }
 
 fn validate_oldroyd_b(o: &OldroydBSpec) -> Result<()> {

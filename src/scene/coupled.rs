@@ -327,7 +327,7 @@ fn cheap_models<const D: usize>(
             .then_some(m.maxwell.as_ref())
             .flatten()
     });
-    let spectrum = maxwell.map(registry::maxwell_spectrum).transpose()?;
+    let spectrum = maxwell.map(|m| m.spectrum()).transpose()?;
     let make = |id: u64| -> Result<Box<dyn MicroModel<D>>> {
         match (assignment.cheap(id), &spectrum) {
             (Some(ModelKind::Maxwell), Some(s)) => Ok(Box::new(

@@ -506,7 +506,7 @@ fn tasks(case: &Case) -> usize {
     let reps = case.run.replicas.max(1);
     match (&case.scene, &case.saos) {
         (SceneKind::Saos | SceneKind::Calibrate, Some(s)) => {
-            let omegas = super::saos::frequencies(s).map_or(1, |w| w.len());
+            let omegas = s.frequencies().map_or(1, |w| w.len());
             let amps = s.amplitudes.as_ref().map_or(0, |a| a.len());
             reps * (omegas + amps).max(1)
         }

@@ -148,7 +148,7 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Plan> {
         }
     }
     if let Some(sa) = &case.saos {
-        let omegas = saos::frequencies(sa)?;
+        let omegas = sa.frequencies()?;
         let cycles = (sa.cycles + sa.transient_cycles) as f64;
         let time: f64 = omegas
             .iter()

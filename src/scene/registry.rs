@@ -1,11 +1,11 @@
 //! Build the micro model a case names. A new model is one file in `src/micro` plus one arm
 //! here.
 
-use crate::io::case::{MaxwellSpec, ModelKind, NetworkSpec, SpringKind};
+use crate::io::case::{ModelKind, NetworkSpec, SpringKind};
 use crate::io::Case;
 use crate::micro::adaptive::{Adaptive, Factory, SwitchRule};
 use crate::micro::dumbbell::{DumbbellParams, Dumbbells, Spring};
-use crate::micro::maxwell::{fit_spectrum, Maxwell, Spectrum};
+use crate::micro::maxwell::{Maxwell, Spectrum};
 use crate::micro::model::{MicroModel, ModelState};
 use crate::micro::network::{Network, NetworkParams, NetworkStats};
 use crate::micro::none::NoPolymer;
@@ -63,48 +63,9 @@ pub fn build_kind<const D: usize>(
         ModelKind::Network => Box::new(network::<D>(case, id)?.0),
         ModelKind::Maxwell => {
             let p = micro.maxwell.as_ref().ok_or_else(|| missing("maxwell"))?;
-            Box::new(Maxwell::<D>::new(maxwell_spectrum(p)?)?)
+            Box::new(Maxwell::<D>::new(p.spectrum()?)?)
         }
     })
-}
-
-/// The spectrum of a `[micro.maxwell]` table: fitted to its `saos` curve
-/// ([`fit_spectrum`]) or its given modes.
-pub fn maxwell_spectrum(spec: &MaxwellSpec) -> Result<Spectrum> {
-    let s = match &spec.saos {
-        Some(path) => {
-            let key = "micro.maxwell.saos";
-            let m = crate::scene::calibrate::Measured::read_as(Path::new(path), key)?;
-            let points: Vec<_> = (0..m.omega.len())
-                .map(|k| (m.omega[k], m.g_storage[k], m.g_loss[k]))
-                .collect();
-            fit_spectrum(&points)?
-        }
-        None => {
-            if spec.g.is_empty() || spec.g.len() != spec.lambda.len() {
-                return Err(Error::case(
-                    "micro.maxwell.g",
-                    format!(
-                        "give micro.maxwell.saos or modes: g and lambda of equal, non-zero \
-                         length (got {} and {})",
-                        spec.g.len(),
-                        spec.lambda.len()
-                    ),
-                ));
-            }
-            Spectrum {
-                eta_s: spec.eta_s,
-                modes: spec
-                    .g
-                    .iter()
-                    .copied()
-                    .zip(spec.lambda.iter().copied())
-                    .collect(),
-            }
-        }
-    };
-    s.check("micro.maxwell")?;
-    Ok(s)
 }
 
 /// The adaptive model of macro particle `id` (`coupling.adaptive`): the surrogate of
@@ -141,7 +102,7 @@ pub fn adaptive_spectrum(case: &Case) -> Result<Option<Spectrum>> {
         .as_ref()
         .and_then(|m| m.maxwell.as_ref())
         .ok_or_else(|| Error::case("micro.maxwell", "coupling.adaptive needs [micro.maxwell]"))?;
-    let s = maxwell_spectrum(spec)?;
+    let s = spec.spectrum()?;
     log::info!(
         "adaptive surrogate: eta_s = {:.4e}, modes (G, lambda) {:?}, zero-shear viscosity \
          {:.4e} (micro units)",

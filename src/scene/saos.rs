@@ -9,7 +9,7 @@ use crate::io::case::SaosSpec;
 use crate::io::output::Csv;
 use crate::io::Case;
 use crate::micro::model::{MicroModel, ModelState};
-use crate::micro::saos::{log_frequencies, oscillate};
+use crate::micro::saos::oscillate;
 use crate::parallel::World;
 use crate::scene::registry;
 use crate::{Error, Result};
@@ -53,24 +53,12 @@ pub struct Point {
     pub g_loss_err: f64,
 }
 
-/// The frequencies of a `[saos]` table.
-pub fn frequencies(s: &SaosSpec) -> Result<Vec<f64>> {
-    match (&s.omegas, s.omega_min, s.omega_max, s.n_omega) {
-        (Some(w), ..) => Ok(w.clone()),
-        (None, Some(lo), Some(hi), Some(n)) => Ok(log_frequencies(lo, hi, n)),
-        _ => Err(Error::case(
-            "saos.omegas",
-            "give omegas or omega_min, omega_max, n_omega",
-        )),
-    }
-}
-
 /// Steps one realization's SDPD box takes in the tasks of `s` at the box time step `dt`:
 /// every frequency, and every amplitude of the sweep at the highest, (transient_cycles +
 /// cycles) x spans_per_cycle spans of max(1, ceil(span / dt)) steps each (as the network
 /// model takes them). In f64, for the check against the step limit.
 pub fn box_steps(s: &SaosSpec, dt: f64) -> Result<f64> {
-    let omegas = frequencies(s)?;
+    let omegas = s.frequencies()?;
     let spans = s.spans_per_cycle as f64;
     let cycles = s.cycles as f64 + s.transient_cycles as f64;
     let per = |w: f64| {
@@ -199,7 +187,7 @@ fn run_dim<const D: usize>(
         .saos
         .as_ref()
         .ok_or_else(|| Error::case("saos", "scene `saos` needs [saos]"))?;
-    let omegas = frequencies(s)?;
+    let omegas = s.frequencies()?;
     let reps = case.run.replicas;
     let top = omegas.iter().cloned().fold(f64::MIN, f64::max);
     let mut tasks: Vec<(f64, f64, usize)> = Vec::new();

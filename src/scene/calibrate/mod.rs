@@ -55,7 +55,7 @@ use crate::micro::model::{MicroModel, ModelState};
 use crate::micro::network::Network;
 use crate::parallel::World;
 use crate::scene::registry;
-use crate::scene::saos::{combine, fit_at, frequencies, Fit, Point};
+use crate::scene::saos::{combine, fit_at, Fit, Point};
 use crate::{Error, Result};
 use fit::{Curve, Family, Fixed, Solution};
 use serde::{Deserialize, Serialize};
@@ -720,7 +720,7 @@ fn share<T: Serialize + serde::de::DeserializeOwned>(
 pub fn check_sweep_from(case: &Case) -> Result<()> {
     let c = spec(case)?;
     if let Some(p) = &c.sweep_from {
-        let omegas = frequencies(saos_spec(case)?)?;
+        let omegas = saos_spec(case)?.frequencies()?;
         reuse::read(Path::new(p), &sweep(case)?, &omegas, case.run.replicas)?;
     }
     Ok(())
@@ -731,7 +731,7 @@ pub fn check_sweep_from(case: &Case) -> Result<()> {
 /// is fitted): at least 2. Errors name the key to change.
 pub fn check_measured(case: &Case) -> Result<(Measured, usize)> {
     let c = spec(case)?;
-    let omegas = frequencies(saos_spec(case)?)?;
+    let omegas = saos_spec(case)?.frequencies()?;
     let measured = Measured::read(Path::new(&c.measured))?;
     let (lo, hi) = omegas
         .iter()
@@ -775,7 +775,20 @@ pub fn plan_lines(case: &Case) -> Result<Vec<(String, String)>> {
     }
 }
 
+/// The files a calibration reads, checked by its plan before anything runs: the measured
+/// curve against the simulated window, `calibrate.sweep_from` against the sweep, and the
+/// tensile case it rewrites.
+fn check_files(case: &Case) -> Result<(Measured, usize)> {
+    let measured = check_measured(case)?;
+    check_sweep_from(case)?;
+    if let Some(t) = &spec(case)?.tensile_case {
+        load_tensile_case(Path::new(t))?;
+    }
+    Ok(measured)
+}
+
 fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
+    let (measured, covered) = check_files(case)?;
     let c = spec(case)?;
     let s = saos_spec(case)?;
     let net = case
@@ -783,7 +796,7 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
         .as_ref()
         .and_then(|m| m.network.as_ref())
         .ok_or_else(|| Error::case("micro.network", "scene `calibrate` needs [micro.network]"))?;
-    let omegas = frequencies(s)?;
+    let omegas = s.frequencies()?;
     let pairs = sweep(case)?;
     let reps = case.run.replicas;
     let phis = c.phi_gel.clone().unwrap_or_else(|| vec![net.phi_gel]);
@@ -855,7 +868,6 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
             total / rate
         ),
     ));
-    let (measured, covered) = check_measured(case)?;
     let nm = measured.omega.len();
     lines.push((
         "measured".into(),
@@ -1000,7 +1012,7 @@ fn run_dim<const D: usize>(
     // Every rank has checked the plan (every sweep point's time step) before the scene
     // started (`scene::run`), so a refused sweep point stops them all.
     let c = spec(case)?;
-    let omegas = frequencies(saos_spec(case)?)?;
+    let omegas = saos_spec(case)?.frequencies()?;
     let (measured, _) = check_measured(case)?;
     let curve = measured.curve();
     let pairs = sweep(case)?;
