@@ -49,16 +49,6 @@ impl Error {
         Error::Numerics(message.into())
     }
 
-    /// An error of the kind that exits with `code` (for errors relayed between ranks).
-    pub fn from_code(code: i32, message: impl Into<String>) -> Self {
-        match code {
-            2 => Error::case("case", message),
-            3 => Error::Numerics(message.into()),
-            5 => Error::Interrupted(message.into()),
-            _ => Error::Parallel(message.into()),
-        }
-    }
-
     /// The message without its kind.
     pub fn message(&self) -> String {
         match self {

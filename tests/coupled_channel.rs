@@ -248,16 +248,8 @@ fn mpirun_or_hang(
     use std::io::Read;
     let limit = std::time::Duration::from_secs(300);
     let _ = std::fs::remove_dir_all(out);
-    let mut child = std::process::Command::new("mpirun")
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["-n", &ranks.to_string(), "--oversubscribe"])
-        .arg(env!("CARGO_BIN_EXE_lhmm-mpi"))
-        .arg(case)
-        .arg("--out")
-        .arg(out)
+    let mut child = common::mpirun_command(ranks, case, out)
         .args(extra)
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()

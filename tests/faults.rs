@@ -9,6 +9,8 @@
 //! the first field snapshot at t = 0.4, the micro boxes at t = 0.3, the second checkpoint at
 //! t = 0.4.
 
+mod common;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -81,25 +83,11 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn command(ranks: usize, out: &Path, extra: &[&str]) -> Command {
-    let mut c = if ranks == 1 {
-        Command::new(env!("CARGO_BIN_EXE_lhmm-mpi"))
-    } else {
-        let mut c = Command::new("mpirun");
-        c.args(["-n", &ranks.to_string(), "--oversubscribe"])
-            .arg(env!("CARGO_BIN_EXE_lhmm-mpi"));
-        c
-    };
-    c.current_dir(env!("CARGO_MANIFEST_DIR"))
-        .arg(CASE)
-        .arg("--out")
-        .arg(out);
+    let mut c = common::command(ranks, CASE, out);
     for s in SETS {
         c.args(["--set", s]);
     }
-    c.args(extra)
-        .env_remove("LHMM_FAULT")
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+    c.args(extra).env_remove("LHMM_FAULT");
     c
 }
 

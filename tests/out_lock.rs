@@ -9,6 +9,8 @@
 //! checkpoint), never to the clock: the first run is held with SIGSTOP while the second
 //! one tries, and continued with SIGCONT after.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -37,21 +39,8 @@ fn scratch(name: &str) -> PathBuf {
 /// `lhmm-mpi CASE --out out extra` on `ranks` ranks (1: a singleton, whose pid is the
 /// lock's holder).
 fn command(ranks: usize, out: &Path, extra: &[&str]) -> Command {
-    let mut c = if ranks == 1 {
-        Command::new(env!("CARGO_BIN_EXE_lhmm-mpi"))
-    } else {
-        let mut c = Command::new("mpirun");
-        c.args(["-n", &ranks.to_string(), "--oversubscribe"])
-            .arg(env!("CARGO_BIN_EXE_lhmm-mpi"));
-        c
-    };
-    c.current_dir(env!("CARGO_MANIFEST_DIR"))
-        .arg(CASE)
-        .arg("--out")
-        .arg(out)
-        .args(extra)
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+    let mut c = common::command(ranks, CASE, out);
+    c.args(extra);
     c
 }
 
@@ -65,23 +54,9 @@ fn run(ranks: usize, out: &Path, extra: &[&str]) -> (Option<i32>, String) {
     (o.status.code(), log)
 }
 
-/// Poll until `done` holds (true) or `child` has exited (false); panics after
-/// [`HANG_LIMIT`].
-fn wait_until(child: &mut Child, mut done: impl FnMut() -> bool) -> bool {
-    let start = Instant::now();
-    loop {
-        if done() {
-            return true;
-        }
-        if child.try_wait().unwrap().is_some() {
-            return false;
-        }
-        assert!(
-            start.elapsed() < HANG_LIMIT,
-            "no progress within {HANG_LIMIT:?}"
-        );
-        std::thread::sleep(Duration::from_millis(1));
-    }
+/// [`common::wait_until`] within [`HANG_LIMIT`].
+fn wait_until(child: &mut Child, done: impl FnMut() -> bool) -> bool {
+    common::wait_until(child, HANG_LIMIT, done)
 }
 
 /// The exit code of `child`; panics after [`HANG_LIMIT`].

@@ -14,10 +14,6 @@ use std::time::{Duration, Instant};
 
 const CASE: &str = "cases/validation/tensile-network.toml";
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("lhmm-restart-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -33,21 +29,8 @@ fn command(ranks: usize, out: &Path, extra: &[&str]) -> Command {
 
 /// [`command`] for another case.
 fn command_for(case: &str, ranks: usize, out: &Path, extra: &[&str]) -> Command {
-    let mut c = if ranks == 1 {
-        Command::new(env!("CARGO_BIN_EXE_lhmm-mpi"))
-    } else {
-        let mut c = Command::new("mpirun");
-        c.args(["-n", &ranks.to_string(), "--oversubscribe"])
-            .arg(env!("CARGO_BIN_EXE_lhmm-mpi"));
-        c
-    };
-    c.current_dir(root())
-        .arg(case)
-        .arg("--out")
-        .arg(out)
-        .args(extra)
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+    let mut c = common::command(ranks, case, out);
+    c.args(extra);
     c
 }
 
@@ -232,23 +215,9 @@ fn sigterm_and_sigusr1_leave_a_checkpoint_that_restarts() {
 /// decide an outcome.
 const HANG_LIMIT: Duration = Duration::from_secs(300);
 
-/// Poll until `done` holds (true) or `child` has exited (false); panics after
-/// [`HANG_LIMIT`].
-fn wait_until(child: &mut Child, mut done: impl FnMut() -> bool) -> bool {
-    let start = Instant::now();
-    loop {
-        if done() {
-            return true;
-        }
-        if child.try_wait().unwrap().is_some() {
-            return false;
-        }
-        if start.elapsed() > HANG_LIMIT {
-            let _ = child.kill();
-            panic!("lhmm-mpi made no progress within {HANG_LIMIT:?}");
-        }
-        std::thread::sleep(Duration::from_micros(500));
-    }
+/// [`common::wait_until`] within [`HANG_LIMIT`].
+fn wait_until(child: &mut Child, done: impl FnMut() -> bool) -> bool {
+    common::wait_until(child, HANG_LIMIT, done)
 }
 
 /// The step of the newest complete checkpoint in `out` (0: none yet).

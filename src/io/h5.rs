@@ -106,6 +106,18 @@ fn h5err(path: &Path, what: &str, e: impl std::fmt::Display) -> Error {
     Error::Io(format!("checkpoint `{}`: {what}: {e}", path.display()))
 }
 
+/// `r`, the outcome of one collective call of a parallel file on this rank, agreed by every
+/// rank of `comm`. After a failure HDF5 cannot close a parallel file reliably (its ranks
+/// part ways inside the close, one truncating, one flushing, and wait for each other for
+/// ever; a file created on some ranks only would be closed by those alone), so the job ends
+/// here, the failing rank's message printed first.
+fn agreed<T>(comm: &SimpleCommunicator, r: Result<T>) -> Result<T> {
+    match agree(comm, r.as_ref().map(|_| ()).map_err(Error::clone)) {
+        Ok(()) => r,
+        Err(e) => Err(crate::error::end_job_shared(e, || comm.barrier())),
+    }
+}
+
 /// A file being written collectively by every rank of a communicator. Every collective
 /// call is followed by an agreement, so a call that failed on one rank (a full disk) fails
 /// on all at the same call: no rank goes on to the next collective while another has left
@@ -123,28 +135,17 @@ impl<'c> ParallelFile<'c> {
             .with_fapl(|p| unlocked(p).mpio(comm.as_raw(), None))
             .create(path)
             .map_err(|e| h5err(path, "cannot create", e));
-        agree(comm, file.as_ref().map(|_| ()).map_err(Error::clone))?;
         Ok(ParallelFile {
-            file: file?,
+            file: agreed(comm, file)?,
             comm,
             path: path.to_path_buf(),
         })
     }
 
-    /// `r`, the outcome of one collective call on this rank, agreed by every rank. After a
-    /// failure HDF5 cannot close a parallel file reliably (its ranks part ways inside the
-    /// close, one truncating, one flushing, and wait for each other for ever), so on
-    /// several ranks the job ends here, the failing rank's message printed first.
-    fn agreed<T>(&self, r: Result<T>) -> Result<T> {
-        match agree(self.comm, r.as_ref().map(|_| ()).map_err(Error::clone)) {
-            Ok(()) => r,
-            Err(e) => Err(crate::error::end_job_shared(e, || self.comm.barrier())),
-        }
-    }
-
     /// Create group `name` (collective).
     pub fn group(&self, name: &str) -> Result<()> {
-        self.agreed(
+        agreed(
+            self.comm,
             self.file
                 .create_group(name)
                 .map(|_| ())
@@ -156,7 +157,8 @@ impl<'c> ParallelFile<'c> {
     pub fn attr_str(&self, name: &str, value: &str) -> Result<()> {
         let v = VarLenUnicode::from_str(value)
             .map_err(|e| h5err(&self.path, &format!("attribute {name}"), e))?;
-        self.agreed(
+        agreed(
+            self.comm,
             self.file
                 .new_attr::<VarLenUnicode>()
                 .shape(())
@@ -168,7 +170,8 @@ impl<'c> ParallelFile<'c> {
 
     /// A scalar attribute of the root (collective; the same value on every rank).
     pub fn attr<T: H5Type>(&self, name: &str, value: T) -> Result<()> {
-        self.agreed(
+        agreed(
+            self.comm,
             self.file
                 .new_attr::<T>()
                 .shape(())
@@ -206,7 +209,8 @@ impl<'c> ParallelFile<'c> {
         use hdf5_sys::h5p::{H5FD_mpio_xfer_t, H5Pclose, H5Pcreate, H5Pset_dxpl_mpio};
         use hdf5_sys::h5s::{H5S_seloper_t, H5Sclose, H5Screate_simple, H5Sselect_hyperslab};
         use hdf5_sys::h5s::{H5Sselect_all, H5Sselect_none};
-        let ds = self.agreed(
+        let ds = agreed(
+            self.comm,
             self.file
                 .new_dataset::<T>()
                 .obj_track_times(false)
@@ -217,7 +221,8 @@ impl<'c> ParallelFile<'c> {
         if total == 0 {
             return Ok(());
         }
-        let dtype = self.agreed(
+        let dtype = agreed(
+            self.comm,
             hdf5::Datatype::from_type::<T>().map_err(|e| h5err(&self.path, "datatype", e)),
         )?;
         let status = hdf5::sync::sync(|| unsafe {
@@ -264,7 +269,7 @@ impl<'c> ParallelFile<'c> {
                 "H5Dwrite",
             )),
         };
-        self.agreed(written)
+        agreed(self.comm, written)
     }
 
     /// Close the file (collective: every rank's data reach the file).

@@ -1,8 +1,57 @@
 //! Helpers shared by the integration tests that start the binary under `mpirun`.
 #![allow(dead_code)]
 
+use std::ffi::OsStr;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output};
+use std::time::{Duration, Instant};
+
+/// The command `lhmm-mpi case --out out` under `mpirun -n ranks` (`scripts/setup` installs
+/// OpenMPI), from the crate root, allowing root as CI runs it.
+pub fn mpirun_command(ranks: usize, case: impl AsRef<OsStr>, out: &Path) -> Command {
+    let mut c = Command::new("mpirun");
+    c.args(["-n", &ranks.to_string(), "--oversubscribe"])
+        .arg(env!("CARGO_BIN_EXE_lhmm-mpi"));
+    with_case(c, case, out)
+}
+
+/// Like [`mpirun_command`], but one rank runs as a singleton, without mpirun (its pid is
+/// then the run's own).
+pub fn command(ranks: usize, case: impl AsRef<OsStr>, out: &Path) -> Command {
+    match ranks {
+        1 => with_case(Command::new(env!("CARGO_BIN_EXE_lhmm-mpi")), case, out),
+        _ => mpirun_command(ranks, case, out),
+    }
+}
+
+fn with_case(mut c: Command, case: impl AsRef<OsStr>, out: &Path) -> Command {
+    c.current_dir(env!("CARGO_MANIFEST_DIR"))
+        .arg(case)
+        .arg("--out")
+        .arg(out)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+    c
+}
+
+/// Poll until `done` holds (true) or `child` has exited (false); after `limit` (only there
+/// to tell a hang from progress) the child is killed and the test fails.
+pub fn wait_until(child: &mut Child, limit: Duration, mut done: impl FnMut() -> bool) -> bool {
+    let start = Instant::now();
+    loop {
+        if done() {
+            return true;
+        }
+        if child.try_wait().unwrap().is_some() {
+            return false;
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("lhmm-mpi made no progress within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_micros(500));
+    }
+}
 
 /// Run `lhmm-mpi case --out out [extra...]` on `ranks` ranks through OpenMPI's `mpirun`
 /// (`scripts/setup` installs it), from the crate root, allowing root as CI runs it.
@@ -13,16 +62,8 @@ pub fn mpirun(ranks: usize, case: &Path, out: &Path, extra: &[&str]) -> Output {
 
 /// Like [`mpirun`], but into `out` as it is (a restart continues there).
 pub fn mpirun_in(ranks: usize, case: &Path, out: &Path, extra: &[&str]) -> Output {
-    Command::new("mpirun")
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["-n", &ranks.to_string(), "--oversubscribe"])
-        .arg(env!("CARGO_BIN_EXE_lhmm-mpi"))
-        .arg(case)
-        .arg("--out")
-        .arg(out)
+    mpirun_command(ranks, case, out)
         .args(extra)
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
         .output()
         .expect("could not start mpirun: run scripts/setup to install OpenMPI")
 }

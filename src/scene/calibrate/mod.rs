@@ -683,28 +683,31 @@ fn measure_eta_p(case: &Case, world: &World, p: Params, out: &Path) -> Result<Op
     }))
 }
 
-/// Rank 0's value (or its error) on every rank. Collective.
+/// Rank 0's value (or its error) on every rank. Collective. Rank 0 keeps its own error,
+/// the others return [`Error::Relayed`] with its exit code (rank 0 prints it).
 fn share<T: Serialize + serde::de::DeserializeOwned>(
     world: &World,
     root: Option<Result<T>>,
 ) -> Result<T> {
-    type Payload<T> = std::result::Result<T, (i32, String)>;
-    let text = match root {
-        Some(Ok(v)) => serde_json::to_string(&Payload::<T>::Ok(v)),
-        Some(Err(e)) => serde_json::to_string(&Payload::<T>::Err((e.exit_code(), e.to_string()))),
-        None => Ok(String::new()),
-    }
-    .map_err(|e| Error::Parallel(e.to_string()))?;
+    // Only rank 0's text is read; its error stays with it, the others need its code.
+    type Payload<T> = std::result::Result<T, i32>;
+    let (payload, mut own): (Payload<T>, _) = match root {
+        Some(Ok(v)) => (Ok(v), None),
+        Some(Err(e)) => (Err(e.exit_code()), Some(e)),
+        None => (Err(0), None),
+    };
+    let text = serde_json::to_string(&payload).unwrap_or_else(|e| {
+        own = Some(Error::Parallel(format!(
+            "rank 0's calibration does not encode: {e}"
+        )));
+        serde_json::to_string(&Payload::<T>::Err(4)).unwrap_or_default()
+    });
     let all = world.all_gather_strings(&text);
     match serde_json::from_str::<Payload<T>>(&all[0]) {
         Ok(Ok(v)) => Ok(v),
-        Ok(Err((code, msg))) => {
-            // Every rank knows; rank 0 prints it.
+        Ok(Err(code)) => {
             crate::error::mark_shared();
-            match world.rank() {
-                0 => Err(Error::from_code(code, msg)),
-                _ => Err(Error::Relayed { code, rank: 0 }),
-            }
+            Err(own.unwrap_or(Error::Relayed { code, rank: 0 }))
         }
         Err(e) => Err(Error::Parallel(format!(
             "rank 0's calibration did not decode: {e}"
