@@ -23,6 +23,7 @@ pub mod coupling;
 pub mod error;
 pub mod geometry;
 pub mod io;
+pub mod keys;
 pub mod linalg;
 pub mod micro;
 pub mod parallel;

@@ -406,7 +406,7 @@ fn unknown_key_in_micro_network() {
 #[test]
 fn network_r_c_not_above_one() {
     let out = run_case(&with(FORM, "r_c = 1.5", "r_c = 1.0"), &[]);
-    assert_rejected(&out, &["micro.network.r_c", "must exceed 1", "got 1"]);
+    assert_rejected(&out, &["micro.network.r_c", "must be > 1", "got 1"]);
 }
 
 #[test]
@@ -443,13 +443,20 @@ fn network_capture_beyond_breaking_length() {
 fn network_target_bonds_above_c_d() {
     let text = with(FORM, "c_d = 4", "c_d = 4\ntarget_bonds_per_gel = 5.0");
     let out = run_case(&text, &[]);
-    assert_rejected(&out, &["micro.network.target_bonds_per_gel", "[0, 4]", "5"]);
+    assert_rejected(
+        &out,
+        &[
+            "micro.network.target_bonds_per_gel",
+            "<= micro.network.c_d = 4",
+            "5",
+        ],
+    );
 }
 
 #[test]
 fn network_r_c_set_on_the_command_line() {
     let out = run_case(FORM, &["--set", "micro.network.r_c=0.5"]);
-    assert_rejected(&out, &["micro.network.r_c", "0.5", "must exceed 1"]);
+    assert_rejected(&out, &["micro.network.r_c", "0.5", "must be > 1"]);
 }
 
 #[test]
@@ -516,7 +523,10 @@ fn saos_too_few_spans_per_cycle() {
         "omegas = [0.1, 1.0]\nspans_per_cycle = 4",
     );
     let out = run_case(&text, &[]);
-    assert_rejected(&out, &["saos.spans_per_cycle", ">= 8", "got 4"]);
+    assert_rejected(
+        &out,
+        &["saos.spans_per_cycle", "between 8 and 1000000", "got 4"],
+    );
 }
 
 #[test]
@@ -563,7 +573,11 @@ fn fene_dumbbell_with_tiny_extensibility() {
         "model = \"dumbbell\"\n[micro.dumbbell]\nspring = \"fene\"\nb = 2.0",
     );
     let out = run_case(&text, &[]);
-    assert_rejected(&out, &["micro.dumbbell.b", ">= 3", "fene"]);
+    assert_rejected(&out, &["micro.dumbbell.b", "> D + 2", "fene"]);
+    // Between the old check's 3 and the model's D + 2 (= 4 here) it used to pass --check
+    // and fail when the model was built.
+    let out = run_case(&text.replace("b = 2.0", "b = 3.5"), &[]);
+    assert_rejected(&out, &["micro.dumbbell.b", "> D + 2 = 4", "got 3.5"]);
 }
 
 #[test]
@@ -1198,13 +1212,13 @@ fn unknown_box_orientation() {
 #[test]
 fn negative_stress_unit() {
     let out = run_case(&format!("{BASE}[units]\nstress = -1\n"), &[]);
-    assert_rejected(&out, &["units.stress", "finite and > 0", "-1"]);
+    assert_rejected(&out, &["units.stress", "must be > 0", "-1"]);
 }
 
 #[test]
 fn zero_time_unit() {
     let out = run_case(&format!("{BASE}[units]\ntime = 0.0\n"), &[]);
-    assert_rejected(&out, &["units.time", "finite and > 0"]);
+    assert_rejected(&out, &["units.time", "must be > 0"]);
 }
 
 #[test]
@@ -1216,7 +1230,7 @@ fn unknown_key_in_units() {
 #[test]
 fn bad_unit_from_the_command_line() {
     let out = run_case(BASE, &["--set", "units.length=-1e-3"]);
-    assert_rejected(&out, &["units.length", "finite and > 0"]);
+    assert_rejected(&out, &["units.length", "must be > 0"]);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1426,17 +1440,13 @@ const HOSTILE: &[(&str, Input, i32, &[&str])] = &[
         "spans_per_cycle = i64::MAX",
         Input::Case(SAOS, &["--set", "saos.spans_per_cycle=9223372036854775807"]),
         2,
-        &[
-            "saos.spans_per_cycle",
-            "at most 1000000",
-            "9223372036854775807",
-        ],
+        &["saos.spans_per_cycle", "and 1000000", "9223372036854775807"],
     ),
     (
         "cycles = i64::MAX",
         Input::Case(SAOS, &["--set", "saos.cycles=9223372036854775807"]),
         2,
-        &["saos.cycles", "at most 1000000"],
+        &["saos.cycles", "and 1000000"],
     ),
     (
         "transient_cycles = i64::MAX",
@@ -1445,13 +1455,13 @@ const HOSTILE: &[(&str, Input, i32, &[&str])] = &[
             &["--set", "saos.transient_cycles=9223372036854775807"],
         ),
         2,
-        &["saos.transient_cycles", "at most 1000000"],
+        &["saos.transient_cycles", "and 1000000"],
     ),
     (
         "n_omega = i64::MAX",
         Input::Case(SAOS_RANGE, &["--set", "saos.n_omega=9223372036854775807"]),
         2,
-        &["saos.n_omega", "at most 10000"],
+        &["saos.n_omega", "and 10000"],
     ),
     (
         "spans of all cycles above the step limit",

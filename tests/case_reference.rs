@@ -1,8 +1,10 @@
-//! The key reference (`src/io/reference.rs`) cannot drift from the case structs
-//! (`src/io/case.rs`) or from `docs/case-reference.md`.
+//! The key schema derived from the case structs (`src/io/case.rs`, `#[derive(Keys)]`)
+//! covers every key they accept with the defaults serde fills in, enforces every declared
+//! range naming the key, and is what `docs/case-reference.md` shows.
 
 use lhmm::io::case::*;
-use lhmm::io::reference::{self, KEYS, SECTIONS};
+use lhmm::io::reference;
+use lhmm::keys::{KeyType, Keys};
 use std::collections::BTreeSet;
 use toml::{Table, Value};
 
@@ -231,30 +233,31 @@ fn committed_doc_is_the_current_rendering() {
     let rendered = reference::markdown();
     assert!(
         committed == rendered,
-        "docs/case-reference.md is out of date with src/io/reference.rs; {REGENERATE}"
+        "docs/case-reference.md is out of date with the case structs; {REGENERATE}"
     );
 }
 
 #[test]
 fn reference_lists_exactly_the_keys_the_struct_accepts() {
     let from_struct = leaf_paths(&full_case());
-    let from_reference: BTreeSet<String> = KEYS.iter().map(|k| k.path.to_string()).collect();
+    let keys = &reference::schema().keys;
+    let from_reference: BTreeSet<String> = keys.iter().map(|k| k.path.clone()).collect();
     let missing: Vec<_> = from_struct.difference(&from_reference).collect();
     let extra: Vec<_> = from_reference.difference(&from_struct).collect();
     assert!(
         missing.is_empty(),
-        "keys accepted by Case but missing from io/reference.rs KEYS: {missing:?}"
+        "keys accepted by Case but missing from the derived schema: {missing:?}"
     );
     assert!(
         extra.is_empty(),
-        "keys in io/reference.rs KEYS that Case does not accept: {extra:?}"
+        "keys in the derived schema that Case does not accept: {extra:?}"
     );
     // Every key's table is a listed section.
-    for k in KEYS {
-        let parent = reference::parent(k.path);
+    for k in keys {
+        let parent = reference::parent(&k.path);
         assert!(
             parent.is_empty() || reference::find_section(parent).is_some(),
-            "key {} lives in table {parent}, which SECTIONS does not list",
+            "key {} lives in table {parent}, which the schema does not list",
             k.path
         );
     }
@@ -295,115 +298,136 @@ fn reference_defaults_are_the_serde_defaults() {
         }
         Some(v)
     };
-    for k in KEYS {
+    for k in &reference::schema().keys {
         if k.required || k.path.contains("[]") || k.path == "time.steps" {
             continue;
         }
-        let actual = lookup(k.path).map(|v| v.to_string());
-        let expected = k.default.map(str::to_string);
+        let actual = lookup(&k.path).map(|v| v.to_string());
+        let expected = k.default.clone();
         assert_eq!(
             actual, expected,
-            "default of `{}`: case.rs gives {actual:?}, io/reference.rs says {expected:?}",
+            "default of `{}`: serde fills in {actual:?}, the schema says {expected:?}",
             k.path
         );
     }
 }
 
-/// (struct name in case.rs, the table its fields live in).
-const STRUCT_SECTIONS: &[(&str, &str)] = &[
-    ("Case", ""),
-    ("BoxSpec", "box"),
-    ("SdpdSpec", "sdpd"),
-    ("TimeSpec", "time"),
-    ("FlowSpec", "flow"),
-    ("FlowSegment", "flow.segments[]"),
-    ("OutputSpec", "output"),
-    ("RunSpec", "run"),
-    ("MicroSpec", "micro"),
-    ("OldroydBSpec", "micro.oldroyd_b"),
-    ("DumbbellSpec", "micro.dumbbell"),
-    ("NetworkSpec", "micro.network"),
-    ("RegionSpec", "micro.regions[]"),
-    ("SaosSpec", "saos"),
-    ("CalibrateSpec", "calibrate"),
-    ("ChannelSpec", "channel"),
-    ("TensileSpec", "tensile"),
-    ("CouplingSpec", "coupling"),
-    ("MacroSpec", "macro"),
-    ("CheckpointSpec", "checkpoint"),
-    ("UnitsSpec", "units"),
-];
-
-/// (dotted path, doc comment) of every field of the case structs, read from case.rs.
-fn field_docs() -> Vec<(String, String)> {
-    let src = include_str!("../src/io/case.rs");
-    let mut out = Vec::new();
-    let mut section: Option<&str> = None;
-    let mut doc: Vec<String> = Vec::new();
-    for line in src.lines().map(str::trim) {
-        if let Some(rest) = line.strip_prefix("pub struct ") {
-            let name = rest.split([' ', '{']).next().unwrap_or("");
-            section = STRUCT_SECTIONS
-                .iter()
-                .find(|(s, _)| *s == name)
-                .map(|(_, p)| *p);
-            doc.clear();
-        } else if let Some(text) = line.strip_prefix("///") {
-            doc.push(text.trim().to_string());
-        } else if line.starts_with("#[") {
-        } else if let (Some(sec), Some(rest)) = (section, line.strip_prefix("pub ")) {
-            if let Some((field, _)) = rest.split_once(':') {
-                let field = match field {
-                    "box_" => "box",
-                    "macro_" => "macro",
-                    f => f,
-                };
-                let path = if sec.is_empty() {
-                    field.to_string()
-                } else {
-                    format!("{sec}.{field}")
-                };
-                out.push((path, doc.join(" ")));
-            }
-            doc.clear();
-        } else {
-            if line == "}" {
-                section = None;
-            }
-            doc.clear();
-        }
+#[test]
+fn every_key_and_table_says_what_it_is() {
+    let s = reference::schema();
+    for k in &s.keys {
+        assert!(k.doc.len() > 8, "key `{}` has no doc comment", k.path);
+        assert!(
+            !k.allowed.is_empty(),
+            "key `{}` says nothing of its values",
+            k.path
+        );
     }
-    out
+    for t in &s.sections {
+        assert!(t.doc.len() > 8, "table [{}] has no doc comment", t.path);
+    }
 }
 
+/// The user's path of a schema key in `full_case()` (entry 0 of an array of tables).
+fn shown(path: &str) -> String {
+    path.replace("[]", "[0]")
+}
+
+/// The TOML value at a dotted path (through entry 0 of arrays of tables), mutably.
+fn value_at<'a>(table: &'a mut Table, path: &str) -> &'a mut Value {
+    let mut parts = path.split('.');
+    let first = parts.next().unwrap().trim_end_matches("[]");
+    let mut v = table
+        .get_mut(first)
+        .unwrap_or_else(|| panic!("{path} not in full_case"));
+    let mut array = path.split('.').next().unwrap().ends_with("[]");
+    for part in parts {
+        if array {
+            v = &mut v.as_array_mut().unwrap()[0];
+        }
+        array = part.ends_with("[]");
+        v = v.get_mut(part.trim_end_matches("[]")).unwrap();
+    }
+    if array {
+        v = &mut v.as_array_mut().unwrap()[0];
+    }
+    v
+}
+
+/// Put `x` where the key's value is (entry 0 of an array value).
+fn set_number(table: &mut Table, k: &lhmm::keys::KeyDoc, x: f64) -> String {
+    let v = value_at(table, &k.path);
+    let (slot, path) = match v {
+        Value::Array(items) if k.ty == KeyType::Matrix => (
+            items[0].as_array_mut().unwrap().get_mut(0).unwrap(),
+            format!("{}[0][0]", shown(&k.path)),
+        ),
+        Value::Array(items) => (&mut items[0], format!("{}[0]", shown(&k.path))),
+        other => (other, shown(&k.path)),
+    };
+    *slot = match k.ty {
+        KeyType::UInt | KeyType::UIntArray => Value::Integer(x as i64),
+        _ => Value::Float(x),
+    };
+    path
+}
+
+/// Every range declared on a field is checked, just beyond each bound, with an error that
+/// names the key as the user wrote it; every float refuses infinity. Derived from the
+/// schema, so a new key is covered the day it is declared.
 #[test]
-fn reference_docs_are_the_doc_comments_of_case_rs() {
-    let fields = field_docs();
-    assert!(
-        fields.len() >= KEYS.len(),
-        "parsed too few fields: {fields:?}"
-    );
-    for (path, doc) in &fields {
-        let listed = reference::find_key(path)
-            .map(|k| k.doc)
-            .or_else(|| reference::find_section(path).map(|s| s.doc))
-            .or_else(|| reference::find_section(&format!("{path}[]")).map(|s| s.doc));
-        let Some(listed) = listed else {
-            panic!("field `{path}` of case.rs is not in io/reference.rs");
-        };
-        assert_eq!(
-            listed, doc,
-            "doc of `{path}` differs between io/reference.rs and case.rs"
-        );
+fn every_declared_range_is_enforced_naming_the_key() {
+    let case = full_case();
+    case.check("").expect("full_case is within every range");
+    let base = Table::try_from(&case).unwrap();
+    let mut tried = 0;
+    for k in &reference::schema().keys {
+        let float = matches!(k.ty, KeyType::Float | KeyType::FloatArray | KeyType::Matrix);
+        let int = matches!(k.ty, KeyType::UInt | KeyType::UIntArray);
+        let mut outside = Vec::new();
+        if let Some((a, open)) = k.range.lo {
+            let x = if open {
+                a
+            } else if int {
+                a - 1.0
+            } else {
+                a - 1e-9 * a.abs().max(1.0)
+            };
+            if !(int && x < 0.0) {
+                outside.push(x);
+            }
+        }
+        if let Some((b, open)) = k.range.hi {
+            outside.push(if open {
+                b
+            } else if int {
+                b + 1.0
+            } else {
+                b + 1e-9 * b.abs().max(1.0)
+            });
+        }
+        if float {
+            outside.push(f64::INFINITY);
+        }
+        for x in outside {
+            let mut table = base.clone();
+            let path = set_number(&mut table, k, x);
+            let bad: Case = table.try_into().unwrap();
+            let err = bad
+                .check("")
+                .expect_err(&format!(
+                    "{path} = {x} is outside `{}` but passes",
+                    k.allowed
+                ))
+                .to_string();
+            assert!(
+                err.contains(&path) && err.contains("must be"),
+                "{path} = {x}: the error does not name the key and its range: {err}"
+            );
+            tried += 1;
+        }
     }
-    for s in SECTIONS {
-        let field = s.path.trim_end_matches("[]");
-        assert!(
-            fields.iter().any(|(p, _)| p == field),
-            "section {} has no field in case.rs",
-            s.path
-        );
-    }
+    assert!(tried > 120, "only {tried} out-of-range values tried");
 }
 
 #[test]

@@ -9,7 +9,6 @@ use lhmm::micro::model::MicroModel;
 use lhmm::micro::none::NoPolymer;
 use lhmm::micro::oldroyd_b::OldroydB;
 use lhmm::micro::saos::{amplitude_sweep, log_frequencies, oscillate};
-use lhmm::Error;
 
 fn shear<const D: usize>(rate: f64) -> Matrix<D> {
     let mut l = Matrix::<D>::zeros();
@@ -48,7 +47,7 @@ fn ob_startup<const D: usize>() -> f64 {
     let mut worst: f64 = 0.0;
     for wi in [0.5, 2.0] {
         let rate = wi / lambda;
-        let mut m = OldroydB::<D>::new(eta_p, lambda).unwrap();
+        let mut m = OldroydB::<D>::new(eta_p, lambda);
         // Uneven spans, short and long, out to 8 lambda.
         let mut t = 0.0;
         let spans: Vec<f64> = (0..40)
@@ -101,7 +100,7 @@ fn ob_saos<const D: usize>() -> f64 {
     let g = eta_p / lambda;
     let mut worst: f64 = 0.0;
     for omega in log_frequencies(0.1 / lambda, 10.0 / lambda, 5) {
-        let mut m = OldroydB::<D>::new(eta_p, lambda).unwrap();
+        let mut m = OldroydB::<D>::new(eta_p, lambda);
         let period = 2.0 * std::f64::consts::PI / omega;
         // Let the start-up transient e^{-t/lambda} decay below 1e-9.
         let transient = (21.0 * lambda / period).ceil() as usize;
@@ -130,7 +129,7 @@ fn oldroyd_b_saos_gives_maxwell_moduli() {
 
 #[test]
 fn oldroyd_b_shear_stress_is_linear_in_amplitude() {
-    let mut m = OldroydB::<2>::new(1.0, 1.0).unwrap();
+    let mut m = OldroydB::<2>::new(1.0, 1.0);
     let sweep = amplitude_sweep(&mut m, &[0.01, 0.3, 3.0], 1.0, 4, 2, 64, 1e-6).unwrap();
     assert!(sweep.linear, "{sweep:?}");
     assert_eq!(sweep.points.len(), 3);
@@ -160,7 +159,7 @@ fn dumbbell_startup<const D: usize>(seed: u64, control_variate: bool) -> (f64, f
             ..hookean(20_000, lambda, lambda / 50.0)
         };
         let rate = wi / lambda;
-        let mut m = Dumbbells::<D>::new(p, seed, 7).unwrap();
+        let mut m = Dumbbells::<D>::new(p, seed, 7);
         let span = 0.25 * lambda;
         let (steady_xy, steady_n1) = (p.eta_p * rate, 2.0 * p.eta_p * lambda * rate * rate);
         let mut t = 0.0;
@@ -234,7 +233,7 @@ fn dumbbell_saos<const D: usize>(seed: u64) -> f64 {
         let p = hookean(1_000, lambda, lambda / 40.0);
         let g = p.modulus();
         let omega = wl / lambda;
-        let mut m = Dumbbells::<D>::new(p, seed, 3).unwrap();
+        let mut m = Dumbbells::<D>::new(p, seed, 3);
         let pt = oscillate(&mut m, 1.0, omega, transient, 64, 32).unwrap();
         let (gs, gl) = maxwell(g, lambda, omega);
         assert!(pt.g_storage_err < 0.05 * gs, "D={D} wl={wl}: {pt:?}");
@@ -262,7 +261,7 @@ fn hookean_dumbbells_reproduce_maxwell_saos() {
 /// Steady shear viscosity and its standard error.
 fn steady_eta<const D: usize>(p: DumbbellParams, wi: f64) -> (f64, f64) {
     let rate = wi / p.lambda;
-    let mut m = Dumbbells::<D>::new(p, 5, 1).unwrap();
+    let mut m = Dumbbells::<D>::new(p, 5, 1);
     m.advance(&shear::<D>(rate), 10.0 * p.lambda).unwrap();
     let avg = m.advance(&shear::<D>(rate), 10.0 * p.lambda).unwrap();
     (avg.mean[(0, 1)] / rate, avg.stderr[(0, 1)] / rate)
@@ -323,7 +322,7 @@ fn fene_bounded<const D: usize>() -> f64 {
         ext[(2, 2)] = -2.5;
     }
     for grad in [shear::<D>(50.0), ext] {
-        let mut m = Dumbbells::<D>::new(p, 9, 2).unwrap();
+        let mut m = Dumbbells::<D>::new(p, 9, 2);
         for _ in 0..10 {
             m.advance(&grad, 0.3).unwrap();
             for q in m.configurations() {
@@ -391,8 +390,8 @@ fn check_restart<const D: usize, M: MicroModel<D>>(make: impl Fn() -> M, k: usiz
 
 #[test]
 fn save_restore_is_bit_identical() {
-    check_restart::<2, _>(|| OldroydB::<2>::new(1.3, 0.9).unwrap(), 10);
-    check_restart::<3, _>(|| OldroydB::<3>::new(1.3, 0.9).unwrap(), 10);
+    check_restart::<2, _>(|| OldroydB::<2>::new(1.3, 0.9), 10);
+    check_restart::<3, _>(|| OldroydB::<3>::new(1.3, 0.9), 10);
     check_restart::<3, _>(NoPolymer::<3>::new, 4);
     for spring in [
         Spring::Hookean,
@@ -409,27 +408,27 @@ fn save_restore_is_bit_identical() {
                 dt: 0.02,
                 control_variate,
             };
-            check_restart::<2, _>(|| Dumbbells::<2>::new(p, 4, 8).unwrap(), 6);
-            check_restart::<3, _>(|| Dumbbells::<3>::new(p, 4, 8).unwrap(), 6);
+            check_restart::<2, _>(|| Dumbbells::<2>::new(p, 4, 8), 6);
+            check_restart::<3, _>(|| Dumbbells::<3>::new(p, 4, 8), 6);
         }
     }
 }
 
 #[test]
 fn restore_rejects_a_foreign_state() {
-    let a = OldroydB::<2>::new(1.0, 1.0).unwrap();
-    let mut b = OldroydB::<2>::new(1.0, 2.0).unwrap();
+    let a = OldroydB::<2>::new(1.0, 1.0);
+    let mut b = OldroydB::<2>::new(1.0, 2.0);
     assert!(b.restore(&a.save()).is_err());
-    let mut d = Dumbbells::<2>::new(hookean(10, 1.0, 0.01), 1, 1).unwrap();
+    let mut d = Dumbbells::<2>::new(hookean(10, 1.0, 0.01), 1, 1);
     assert!(d.restore(&a.save()).is_err());
-    let other = Dumbbells::<2>::new(hookean(11, 1.0, 0.01), 1, 1).unwrap();
+    let other = Dumbbells::<2>::new(hookean(11, 1.0, 0.01), 1, 1);
     assert!(d.restore(&other.save()).is_err());
 }
 
 #[test]
 fn dumbbell_streams_are_seeded() {
     let run = |seed: u64, id: u64| {
-        let mut m = Dumbbells::<3>::new(hookean(500, 1.0, 0.02), seed, id).unwrap();
+        let mut m = Dumbbells::<3>::new(hookean(500, 1.0, 0.02), seed, id);
         (0..3)
             .map(|k| m.advance(&general_gradient::<3>(k), 0.5).unwrap().mean)
             .collect::<Vec<_>>()
@@ -438,24 +437,6 @@ fn dumbbell_streams_are_seeded() {
     assert_eq!(a, run(42, 1));
     assert_ne!(a, run(43, 1));
     assert_ne!(a, run(42, 2));
-}
-
-#[test]
-fn dumbbell_time_step_above_the_limit_is_rejected() {
-    let err = Dumbbells::<2>::new(hookean(100, 1.0, 0.5), 1, 1).unwrap_err();
-    match &err {
-        Error::Case { key, message } => {
-            assert_eq!(key, "micro.dumbbell.dt");
-            assert!(message.contains("lambda/2"), "{message}");
-        }
-        e => panic!("wrong error {e:?}"),
-    }
-    assert!(Dumbbells::<2>::new(hookean(100, 1.0, 0.49), 1, 1).is_ok());
-    let fene = DumbbellParams {
-        spring: Spring::Fene { b: 3.0 },
-        ..hookean(100, 1.0, 0.01)
-    };
-    assert!(Dumbbells::<2>::new(fene, 1, 1).is_err());
 }
 
 #[test]
@@ -518,7 +499,7 @@ fn oldroyd_b_general_gradient_matches_rk4() {
         "end {e_end}, mean {e_mean}"
     );
     // And the model returns G dev(mean).
-    let mut m = OldroydB::<3>::new(2.0, lambda).unwrap();
+    let mut m = OldroydB::<3>::new(2.0, lambda);
     let avg = m.advance(&l, span).unwrap();
     let (_, mean_rest) = ucm_propagate(&l, lambda, &Matrix::<3>::identity(), span);
     let dev = mean_rest - Matrix::<3>::identity() * (mean_rest.trace() / 3.0);

@@ -104,6 +104,21 @@ pub fn unpack_reply<const D: usize>(buf: &[f64]) -> (f64, u64, Vec<Answer<D>>) {
     (status, cost, answers)
 }
 
+/// Where a worker's micro boxes go after each coupling interval (`output.micro_boxes`):
+/// defined here, where they are written from, and implemented by the output layer
+/// (`io::fields::MicroBoxes`).
+pub trait BoxSink<const D: usize> {
+    /// After `model` (the micro simulation of macro particle `id`) advanced over
+    /// (t0, t0 + span]: write what is due.
+    fn after_interval(
+        &mut self,
+        id: u64,
+        model: &dyn MicroModel<D>,
+        t0: f64,
+        span: f64,
+    ) -> Result<()>;
+}
+
 /// The micro simulations held by one worker, by macro particle id.
 pub struct MicroBatch<const D: usize> {
     models: BTreeMap<u64, Box<dyn MicroModel<D>>>,
@@ -118,7 +133,7 @@ pub struct MicroBatch<const D: usize> {
     /// Test hook: (macro particle, time) from which that micro simulation fails.
     pub inject_failure: Option<(u64, f64)>,
     /// Micro box snapshots written after the intervals (`output.micro_boxes`).
-    pub boxes: Option<crate::io::fields::MicroBoxes>,
+    pub boxes: Option<Box<dyn BoxSink<D>>>,
 }
 
 impl<const D: usize> MicroBatch<D> {

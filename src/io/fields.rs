@@ -599,11 +599,12 @@ impl MicroBoxes {
         let k = |t: f64| (t / self.every * (1.0 + 1e-12) + 1e-12).floor();
         k(t0 + span) > k(t0)
     }
+}
 
-    /// After `model` (the micro simulation of macro particle `id`) advanced over
-    /// (t0, t0 + span]: write its box if it is listed and the interval crossed a multiple of
+impl<const D: usize> crate::coupling::batch::BoxSink<D> for MicroBoxes {
+    /// Write the box of `id` if it is listed and the interval crossed a multiple of
     /// `every`. A model without a box ([`MicroModel::snapshot`] is `None`) writes nothing.
-    pub fn after_interval<const D: usize>(
+    fn after_interval(
         &mut self,
         id: u64,
         model: &dyn MicroModel<D>,

@@ -4,10 +4,10 @@
 
 use super::case::{
     AdaptiveSpec, Case, DumbbellSpec, FlowSegment, MaxwellSpec, MicroSpec, ModelKind, NetworkSpec,
-    OldroydBSpec, RegionModel, SaosSpec, SceneKind, SpringKind, TensileSpec,
+    RegionModel, SaosSpec, SceneKind, SpringKind, TensileSpec,
 };
-use super::reference::{self, KeyType};
-use crate::micro::saos::{MAX_CYCLES, MAX_FREQUENCIES, MAX_SPANS_PER_CYCLE};
+use super::reference;
+use crate::keys::KeyType;
 use crate::sdpd::timestep::MAX_STEPS;
 use crate::{Error, Result};
 use toml::{Table, Value};
@@ -38,9 +38,9 @@ fn check_section(table: &Table, schema: &str, shown: &str) -> Result<()> {
         if let Some(key) = reference::find_key(&schema_path) {
             check_type(&shown_path, key.ty, v)?;
         } else if let Some(section) = reference::find_section(&schema_path) {
-            check_sub_table(section.path, &shown_path, v)?;
+            check_sub_table(&section.path, &shown_path, v)?;
         } else if let Some(section) = reference::find_section(&format!("{schema_path}[]")) {
-            check_sub_table(section.path, &shown_path, v)?;
+            check_sub_table(&section.path, &shown_path, v)?;
         } else {
             let allowed = reference::allowed_in(schema).join(", ");
             let place = if schema.is_empty() {
@@ -54,11 +54,13 @@ fn check_section(table: &Table, schema: &str, shown: &str) -> Result<()> {
             ));
         }
     }
-    for key in reference::KEYS
+    let all = reference::schema();
+    for key in all
+        .keys
         .iter()
-        .filter(|k| k.required && reference::parent(k.path) == schema)
+        .filter(|k| k.required && reference::parent(&k.path) == schema)
     {
-        let name = reference::leaf(key.path);
+        let name = reference::leaf(&key.path);
         if !table.contains_key(name) {
             let shown_path = join(shown, name);
             return Err(Error::case(
@@ -72,16 +74,18 @@ fn check_section(table: &Table, schema: &str, shown: &str) -> Result<()> {
             ));
         }
     }
-    for section in reference::SECTIONS
+    for section in all
+        .sections
         .iter()
-        .filter(|s| s.required && reference::parent(s.path) == schema)
+        .filter(|s| s.required && reference::parent(&s.path) == schema)
     {
-        let name = reference::leaf(section.path);
+        let name = reference::leaf(&section.path);
         if !table.contains_key(name) {
             let shown_path = join(shown, name);
-            let needs: Vec<String> = reference::KEYS
+            let needs: Vec<String> = all
+                .keys
                 .iter()
-                .filter(|k| reference::parent(k.path) == section.path)
+                .filter(|k| reference::parent(&k.path) == section.path)
                 .filter(|k| k.required || k.path == "time.steps" || k.path == "time.t_end")
                 .map(|k| format!("`{}`", k.path))
                 .collect();
@@ -237,97 +241,6 @@ fn finite(key: &str, v: f64) -> Result<()> {
     }
 }
 
-/// `v > 0` and finite.
-fn positive(key: &str, v: f64) -> Result<()> {
-    finite(key, v)?;
-    if v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::case(key, format!("must be > 0, got {v}")))
-    }
-}
-
-/// `v >= 0` and finite.
-fn non_negative(key: &str, v: f64) -> Result<()> {
-    finite(key, v)?;
-    if v >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::case(key, format!("must be >= 0, got {v}")))
-    }
-}
-
-/// `lo < v <= hi`.
-fn in_half_open(key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
-    finite(key, v)?;
-    if v > lo && v <= hi {
-        Ok(())
-    } else {
-        Err(Error::case(
-            key,
-            format!("must be in ({lo}, {hi}], got {v}"),
-        ))
-    }
-}
-
-/// `lo <= v <= hi` for floats.
-fn in_closed(key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
-    finite(key, v)?;
-    if v >= lo && v <= hi {
-        Ok(())
-    } else {
-        Err(Error::case(
-            key,
-            format!("must be in [{lo}, {hi}], got {v}"),
-        ))
-    }
-}
-
-/// The name of a scene as written in a case file.
-fn scene_name(s: SceneKind) -> &'static str {
-    match s {
-        SceneKind::Equilibrium => "equilibrium",
-        SceneKind::Shear => "shear",
-        SceneKind::Saos => "saos",
-        SceneKind::Form => "form",
-        SceneKind::Channel => "channel",
-        SceneKind::Tensile => "tensile",
-        SceneKind::Calibrate => "calibrate",
-    }
-}
-
-/// The name of a micro model as written in a case file.
-fn model_name(m: ModelKind) -> &'static str {
-    match m {
-        ModelKind::None => "none",
-        ModelKind::OldroydB => "oldroyd_b",
-        ModelKind::Dumbbell => "dumbbell",
-        ModelKind::Network => "network",
-        ModelKind::Maxwell => "maxwell",
-    }
-}
-
-/// `lo <= v <= hi` for integers.
-fn in_range<T: PartialOrd + std::fmt::Display>(key: &str, v: T, lo: T, hi: T) -> Result<()> {
-    if v >= lo && v <= hi {
-        Ok(())
-    } else {
-        Err(Error::case(
-            key,
-            format!("must be between {lo} and {hi}, got {v}"),
-        ))
-    }
-}
-
-/// At least 1.
-fn at_least_one(key: &str, v: u64) -> Result<()> {
-    if v >= 1 {
-        Ok(())
-    } else {
-        Err(Error::case(key, format!("must be >= 1, got {v}")))
-    }
-}
-
 /// At most `hi`, a limit of the code (`why` says which).
 fn at_most(key: &str, v: u64, hi: u64, why: &str) -> Result<()> {
     if v <= hi {
@@ -378,8 +291,9 @@ impl Case {
     /// key, the bad value and the allowed range. (Time-step stability limits are checked by
     /// `scene::plan`, which knows the physics.)
     pub fn validate(&self) -> Result<()> {
-        let dim = self.dim;
-        in_range("dim", dim, 2, 3)?;
+        // Every key's own range (declared on its field in io::case), then what the keys
+        // say together.
+        crate::keys::Keys::check(self, "")?;
         self.validate_box()?;
         self.validate_sdpd()?;
         self.validate_time()?;
@@ -392,54 +306,16 @@ impl Case {
         if let Some(saos) = &self.saos {
             validate_saos(saos)?;
         }
-        let o = &self.output;
-        at_least_one("output.thermo_every", o.thermo_every)?;
-        at_least_one("output.stress_every", o.stress_every)?;
-        positive("output.progress_seconds", o.progress_seconds)?;
-        in_range("run.replicas", self.run.replicas, 1, 10_000)?;
-        if let Some(m) = self.run.macro_ranks {
-            in_range("run.macro_ranks", m, 1, 100_000)?;
-        }
         self.validate_coupling()?;
         self.validate_macro()?;
         self.validate_checkpoint()?;
         self.validate_micro_boxes()?;
-        self.validate_units()?;
-        Ok(())
-    }
-
-    /// [units]: each given unit finite and > 0 (SI per model unit).
-    fn validate_units(&self) -> Result<()> {
-        let Some(u) = &self.units else {
-            return Ok(());
-        };
-        for (key, v) in [
-            ("units.length", u.length),
-            ("units.time", u.time),
-            ("units.stress", u.stress),
-        ] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(Error::case(
-                        key,
-                        format!("must be finite and > 0 (SI units per model unit), got {v}"),
-                    ));
-                }
-            }
-        }
         Ok(())
     }
 
     /// [checkpoint]: intervals positive, keep in range; only the tensile scene writes them.
     fn validate_checkpoint(&self) -> Result<()> {
         let c = &self.checkpoint;
-        if let Some(e) = c.every {
-            positive("checkpoint.every", e)?;
-        }
-        if let Some(w) = c.every_wall {
-            positive("checkpoint.every_wall", w)?;
-        }
-        in_range("checkpoint.keep", c.keep, 1, 1000)?;
         if c.every.is_some() && self.scene != SceneKind::Tensile {
             return Err(Error::case(
                 "checkpoint.every",
@@ -458,9 +334,6 @@ impl Case {
     /// needs the geometry: `scene::coupled::check_micro_boxes`.)
     fn validate_micro_boxes(&self) -> Result<()> {
         let o = &self.output;
-        if let Some(every) = o.micro_box_every {
-            positive("output.micro_box_every", every)?;
-        }
         if o.micro_boxes.is_empty() {
             return Ok(());
         }
@@ -496,33 +369,18 @@ impl Case {
 
     /// The [macro] medium: only for macroscale scenes, each value in range.
     fn validate_macro(&self) -> Result<()> {
-        let Some(m) = &self.macro_ else {
+        if self.macro_.is_none() {
             return Ok(());
-        };
+        }
         if !matches!(self.scene, SceneKind::Channel | SceneKind::Tensile) {
             return Err(Error::case(
                 "macro",
                 format!(
                     "[macro] is given but scene `{}` has no macroscale (only `channel` and \
                      `tensile` do)",
-                    scene_name(self.scene)
+                    self.scene.name()
                 ),
             ));
-        }
-        if let Some(v) = m.eta {
-            positive("macro.eta", v)?;
-        }
-        if let Some(v) = m.zeta {
-            non_negative("macro.zeta", v)?;
-        }
-        if let Some(v) = m.c {
-            positive("macro.c", v)?;
-        }
-        if let Some(v) = m.rho0 {
-            positive("macro.rho0", v)?;
-        }
-        if let Some(v) = m.p_background {
-            finite("macro.p_background", v)?;
         }
         Ok(())
     }
@@ -537,7 +395,7 @@ impl Case {
                     format!(
                         "[coupling] is given but scene `{}` has no macroscale coupled to micro \
                          simulations (it needs scene = \"channel\" or \"tensile\" and a [micro] table)",
-                        scene_name(self.scene)
+                        self.scene.name()
                     ),
                 ))
             }
@@ -550,7 +408,6 @@ impl Case {
             }
             (Some(c), true) => c,
         };
-        positive("coupling.t_coupling", c.t_coupling)?;
         if let Some(t) = &self.tensile {
             if t.eta_p != 0.0 {
                 return Err(Error::case(
@@ -574,33 +431,14 @@ impl Case {
                 ));
             }
         }
-        match (c.alpha, c.beta) {
-            (Some(_), Some(_)) | (None, None) => {
-                return Err(Error::case(
-                    "coupling.alpha",
-                    "give exactly one of coupling.alpha and coupling.beta",
-                ))
-            }
-            (Some(a), None) => positive("coupling.alpha", a)?,
-            (None, Some(b)) => {
-                if !(b > 0.0 && b < 1.0) {
-                    return Err(Error::case(
-                        "coupling.beta",
-                        format!("must be in (0, 1), got {b}"),
-                    ));
-                }
-            }
-        }
-        if let Some(e) = c.eta_p_micro {
-            positive("coupling.eta_p_micro", e)?;
-        }
-        if let Some(t) = c.tau_m {
-            positive("coupling.tau_m", t)?;
+        if c.alpha.is_some() == c.beta.is_some() {
+            return Err(Error::case(
+                "coupling.alpha",
+                "give exactly one of coupling.alpha and coupling.beta",
+            ));
         }
         match (c.gamma_dot_max, c.micro_gamma_dot_max) {
-            (Some(a), Some(b)) => {
-                positive("coupling.gamma_dot_max", a)?;
-                positive("coupling.micro_gamma_dot_max", b)?;
+            (Some(_), Some(_)) => {
                 if c.tau_m.is_some() {
                     return Err(Error::case(
                         "coupling.tau_m",
@@ -617,9 +455,6 @@ impl Case {
                 ))
             }
         }
-        in_range("coupling.realizations", c.realizations, 1, 1000)?;
-        non_negative("coupling.fail_time", c.fail_time)?;
-        non_negative("coupling.filter_time", c.filter_time)?;
         if let Some(a) = &c.adaptive {
             self.validate_adaptive(a)?;
         }
@@ -636,12 +471,6 @@ impl Case {
                  thresholds beyond which a particle switches to its micro simulation",
             ));
         }
-        if let Some(v) = a.strain {
-            positive("coupling.adaptive.strain", v)?;
-        }
-        if let Some(v) = a.rate {
-            positive("coupling.adaptive.rate", v)?;
-        }
         let micro = self.micro.as_ref();
         let model = micro.map_or(ModelKind::None, |m| m.model);
         if matches!(model, ModelKind::None | ModelKind::Maxwell) {
@@ -650,7 +479,7 @@ impl Case {
                 format!(
                     "the adaptive mode switches to a full micro simulation, but micro.model is \
                      `{}`; use `network`, `dumbbell` or `oldroyd_b`",
-                    model_name(model)
+                    model.name()
                 ),
             ));
         }
@@ -677,14 +506,6 @@ impl Case {
                 ),
             ));
         }
-        for (k, &n) in b.cells.iter().enumerate() {
-            if n < 1 {
-                return Err(Error::case(
-                    "box.cells",
-                    format!("entry {k} must be >= 1, got {n}"),
-                ));
-            }
-        }
         if b.cells
             .iter()
             .try_fold(1usize, |p, &n| p.checked_mul(n))
@@ -695,7 +516,6 @@ impl Case {
                 format!("the particle count (product of {:?}) overflows", b.cells),
             ));
         }
-        positive("box.spacing", b.spacing)?;
         if b.orientation == crate::io::case::BoxOrientation::KraynikReinelt && self.dim != 2 {
             return Err(Error::case(
                 "box.orientation",
@@ -711,16 +531,6 @@ impl Case {
 
     fn validate_sdpd(&self) -> Result<()> {
         let s = &self.sdpd;
-        positive("sdpd.h", s.h)?;
-        positive("sdpd.mass", s.mass)?;
-        positive("sdpd.eta", s.eta)?;
-        non_negative("sdpd.zeta", s.zeta)?;
-        non_negative("sdpd.kbt", s.kbt)?;
-        positive("sdpd.c", s.c)?;
-        if let Some(rho0) = s.rho0 {
-            positive("sdpd.rho0", rho0)?;
-        }
-        finite("sdpd.p_background", s.p_background)?;
         // The periodic box must hold at least two kernel cutoffs along every axis, so no
         // particle interacts with two images of the same neighbour.
         let b = &self.box_;
@@ -743,10 +553,6 @@ impl Case {
 
     fn validate_time(&self) -> Result<()> {
         let t = &self.time;
-        if let Some(dt) = t.dt {
-            positive("time.dt", dt)?;
-        }
-        in_half_open("time.dt_factor", t.dt_factor, 0.0, 1.0)?;
         let source = match self.scene {
             SceneKind::Equilibrium | SceneKind::Shear => None,
             SceneKind::Saos | SceneKind::Calibrate => {
@@ -759,7 +565,7 @@ impl Case {
             SceneKind::Tensile => Some("tensile.final_strain and tensile.pull_speed"),
         };
         if let Some(source) = source {
-            let scene = scene_name(self.scene);
+            let scene = self.scene.name();
             for (k, given) in [
                 ("time.steps", t.steps.is_some()),
                 ("time.t_end", t.t_end.is_some()),
@@ -775,7 +581,6 @@ impl Case {
                     ));
                 }
             }
-            non_negative("time.t_average_from", t.t_average_from)?;
             return Ok(());
         }
         let length = match (t.steps, t.t_end) {
@@ -790,16 +595,11 @@ impl Case {
                 "give exactly one of `time.steps` (>= 1) and `time.t_end` (> 0); neither is set",
             )),
             (Some(steps), None) => {
-                at_least_one("time.steps", steps)?;
                 at_most("time.steps", steps, MAX_STEPS, "the step limit of a run")?;
                 t.dt.map(|dt| steps as f64 * dt)
             }
-            (None, Some(t_end)) => {
-                positive("time.t_end", t_end)?;
-                Some(t_end)
-            }
+            (None, Some(t_end)) => Some(t_end),
         };
-        non_negative("time.t_average_from", t.t_average_from)?;
         if let Some(length) = length {
             if t.t_average_from >= length {
                 return Err(Error::case(
@@ -886,21 +686,10 @@ impl Case {
                 ),
             ));
         }
-        if let Some(rate) = f.shear_rate {
-            finite("flow.shear_rate", rate)?;
-        }
         if let Some(l) = &f.gradient {
             gradient("flow.gradient", l, self.dim)?;
         }
-        for (
-            i,
-            FlowSegment {
-                duration,
-                gradient: l,
-            },
-        ) in f.segments.iter().enumerate()
-        {
-            positive(&format!("flow.segments[{i}].duration"), *duration)?;
+        for (i, FlowSegment { gradient: l, .. }) in f.segments.iter().enumerate() {
             gradient(&format!("flow.segments[{i}].gradient"), l, self.dim)?;
         }
         if self.scene == SceneKind::Shear && given.is_empty() {
@@ -915,7 +704,7 @@ impl Case {
 
     /// Which tables each scene needs or refuses.
     fn validate_scene(&self) -> Result<()> {
-        let scene = scene_name(self.scene);
+        let scene = self.scene.name();
         if self.saos.is_some() && !matches!(self.scene, SceneKind::Saos | SceneKind::Calibrate) {
             return Err(Error::case(
                 "saos",
@@ -976,21 +765,6 @@ impl Case {
                         "scene `channel` needs a [channel] table with at least channel.times",
                     )
                 })?;
-                positive("channel.height", c.height)?;
-                if !(4..=10_000).contains(&c.ny) {
-                    return Err(Error::case(
-                        "channel.ny",
-                        format!("must be between 4 and 10000, got {}", c.ny),
-                    ));
-                }
-                for (k, v) in [
-                    ("channel.wall_speed", c.wall_speed),
-                    ("channel.body_force", c.body_force),
-                ] {
-                    if !v.is_finite() {
-                        return Err(Error::case(k, format!("must be finite, got {v}")));
-                    }
-                }
                 if c.wall_speed == 0.0 && c.body_force == 0.0 {
                     return Err(Error::case(
                         "channel.wall_speed",
@@ -1002,7 +776,6 @@ impl Case {
                     return Err(Error::case("channel.times", "must list at least one time"));
                 }
                 for (i, &t) in c.times.iter().enumerate() {
-                    positive(&format!("channel.times[{i}]"), t)?;
                     if i > 0 && t <= c.times[i - 1] {
                         return Err(Error::case(
                             format!("channel.times[{i}]"),
@@ -1042,7 +815,7 @@ impl Case {
                         format!(
                             "scene `form` forms network realizations: it needs \
                              micro.model = \"network\", got `{}`",
-                            model_name(m.model)
+                            m.model.name()
                         ),
                     ))
                 }
@@ -1089,7 +862,7 @@ impl Case {
                     format!(
                         "scene `calibrate` sweeps the network model: it needs \
                          micro.model = \"network\", got `{}`",
-                        model_name(m.model)
+                        m.model.name()
                     ),
                 ))
             }
@@ -1126,7 +899,6 @@ impl Case {
             ));
         }
         for (i, &k) in c.k_s.iter().enumerate() {
-            positive(&format!("calibrate.k_s[{i}]"), k)?;
             if c.k_s[..i].contains(&k) {
                 return Err(Error::case(
                     format!("calibrate.k_s[{i}]"),
@@ -1152,7 +924,6 @@ impl Case {
         }
         for (i, &cd) in c.c_d.iter().enumerate() {
             let key = format!("calibrate.c_d[{i}]");
-            in_range(&key, cd, 1, 12)?;
             if c.c_d[..i].contains(&cd) {
                 return Err(Error::case(
                     key,
@@ -1178,12 +949,6 @@ impl Case {
                  (one saved set of realizations) does not apply",
             ));
         }
-        if let Some(g) = c.g_scale {
-            positive("calibrate.g_scale", g)?;
-        }
-        if let Some(w) = c.omega_scale {
-            positive("calibrate.omega_scale", w)?;
-        }
         if let Some(phis) = &c.phi_gel {
             if phis.is_empty() {
                 return Err(Error::case(
@@ -1193,11 +958,8 @@ impl Case {
                 ));
             }
             for (i, &p) in phis.iter().enumerate() {
-                let key = format!("calibrate.phi_gel[{i}]");
-                if !(p > 0.0 && p <= 1.0) {
-                    return Err(Error::case(key, format!("must be in (0, 1], got {p}")));
-                }
                 if phis[..i].contains(&p) {
+                    let key = format!("calibrate.phi_gel[{i}]");
                     return Err(Error::case(key, format!("{p} is listed twice")));
                 }
             }
@@ -1211,9 +973,8 @@ impl Case {
                 ));
             }
             for (i, &e) in etas.iter().enumerate() {
-                let key = format!("calibrate.eta[{i}]");
-                positive(&key, e)?;
                 if etas[..i].contains(&e) {
+                    let key = format!("calibrate.eta[{i}]");
                     return Err(Error::case(key, format!("{e} is listed twice")));
                 }
             }
@@ -1242,10 +1003,6 @@ impl Case {
                 ));
             }
         }
-        positive("tensile.width", t.width)?;
-        positive("tensile.length", t.length)?;
-        in_range("tensile.nx", t.nx, 2, 10_000)?;
-        in_half_open("tensile.h_factor", t.h_factor, 1.0, 6.0)?;
         let dx = t.width / t.nx as f64;
         let h = t.h_factor * dx;
         if t.width < h {
@@ -1270,7 +1027,6 @@ impl Case {
                 ),
             ));
         }
-        positive("tensile.pull_speed", t.pull_speed)?;
         let mach = t.pull_speed / self.macro_medium().c;
         if mach > 0.1 {
             return Err(Error::case(
@@ -1285,7 +1041,6 @@ impl Case {
                 ),
             ));
         }
-        non_negative("tensile.eta_p", t.eta_p)?;
         if self.macro_medium().eta + t.eta_p <= 0.0 {
             return Err(Error::case(
                 "tensile.eta_p",
@@ -1304,20 +1059,18 @@ impl Case {
                 ),
             ));
         }
-        in_closed("tensile.epsilon", t.epsilon, 0.0, 2.0)?;
-        in_range("tensile.exponent", t.exponent, 1, 12)?;
-        in_half_open("tensile.shift_coefficient", t.shift_coefficient, 0.0, 20.0)?;
-        in_half_open("tensile.final_strain", t.final_strain, 0.0, 20.0)?;
-        in_half_open(
-            "tensile.sample_strain",
-            t.sample_strain,
-            0.0,
-            t.final_strain,
-        )?;
+        if t.sample_strain > t.final_strain {
+            return Err(Error::case(
+                "tensile.sample_strain",
+                format!(
+                    "must be <= tensile.final_strain = {}, got {}",
+                    t.final_strain, t.sample_strain
+                ),
+            ));
+        }
         for (i, &e) in t.snapshot_strains.iter().enumerate() {
             let key = format!("tensile.snapshot_strains[{i}]");
             // Beyond final_strain is allowed: taken when a restart extends the run.
-            in_closed(&key, e, 0.0, 20.0)?;
             if i > 0 && e <= t.snapshot_strains[i - 1] {
                 return Err(Error::case(
                     key,
@@ -1328,32 +1081,11 @@ impl Case {
                 ));
             }
         }
-        if !(t.min_distance > 0.0 && t.min_distance < 1.0) {
-            return Err(Error::case(
-                "tensile.min_distance",
-                format!(
-                    "must be in (0, 1) particle spacings, got {}",
-                    t.min_distance
-                ),
-            ));
-        }
-        if !(t.density_min > 0.0 && t.density_min < 1.0) {
-            return Err(Error::case(
-                "tensile.density_min",
-                format!("must be in (0, 1), got {}", t.density_min),
-            ));
-        }
-        if !(t.density_max > 1.0 && t.density_max.is_finite()) {
-            return Err(Error::case(
-                "tensile.density_max",
-                format!("must be finite and > 1, got {}", t.density_max),
-            ));
-        }
         Ok(())
     }
 
     fn validate_micro(&self, m: &MicroSpec) -> Result<()> {
-        let model = model_name(m.model);
+        let model = m.model.name();
         let tables = [
             ("oldroyd_b", m.oldroyd_b.is_some()),
             ("dumbbell", m.dumbbell.is_some()),
@@ -1381,19 +1113,17 @@ impl Case {
         };
         match m.model {
             ModelKind::None => Ok(()),
-            ModelKind::OldroydB => {
-                let o = m
-                    .oldroyd_b
-                    .as_ref()
-                    .ok_or_else(|| missing("eta_p, lambda"))?;
-                validate_oldroyd_b(o)
-            }
+            ModelKind::OldroydB => m
+                .oldroyd_b
+                .as_ref()
+                .map(|_| ())
+                .ok_or_else(|| missing("eta_p, lambda")),
             ModelKind::Dumbbell => {
                 let d = m
                     .dumbbell
                     .as_ref()
                     .ok_or_else(|| missing("eta_p, lambda"))?;
-                validate_dumbbell(d)
+                validate_dumbbell(d, self.dim)
             }
             ModelKind::Network => {
                 let n = m
@@ -1431,7 +1161,7 @@ impl Case {
                 format!(
                     "micro.regions: only scene tensile (its film has initial coordinates to \
                      place the regions in), not `{}`",
-                    scene_name(self.scene)
+                    self.scene.name()
                 ),
             ));
         }
@@ -1445,11 +1175,6 @@ impl Case {
         for (k, r) in m.regions.iter().enumerate() {
             let at = |key: &str| format!("micro.regions[{k}].{key}");
             for (key, lo, hi) in [("y", Some(r.y_min), Some(r.y_max)), ("x", r.x_min, r.x_max)] {
-                for (bound, v) in [("min", lo), ("max", hi)] {
-                    if let Some(v) = v {
-                        finite(&at(&format!("{key}_{bound}")), v)?;
-                    }
-                }
                 if let (Some(lo), Some(hi)) = (lo, hi) {
                     if hi <= lo {
                         return Err(Error::case(
@@ -1477,24 +1202,10 @@ impl Case {
         if let (true, Some(x)) = (uses(ModelKind::Maxwell), &m.maxwell) {
             validate_maxwell(x)?;
         }
-        if let (true, Some(o)) = (uses(ModelKind::OldroydB), &m.oldroyd_b) {
-            validate_oldroyd_b(o)?;
-        }
         Ok(())
     }
 
     fn validate_network(&self, n: &NetworkSpec) -> Result<()> {
-        in_closed("micro.network.phi_gel", n.phi_gel, 0.0, 1.0)?;
-        in_range("micro.network.c_d", n.c_d, 1, 12)?;
-        positive("micro.network.k_s", n.k_s)?;
-        positive("micro.network.r0", n.r0)?;
-        finite("micro.network.r_c", n.r_c)?;
-        if n.r_c <= 1.0 {
-            return Err(Error::case(
-                "micro.network.r_c",
-                format!("r_c is in units of r0 and must exceed 1, got {}", n.r_c),
-            ));
-        }
         let r_break = n.r_c * n.r0;
         let b = &self.box_;
         let min_width = b
@@ -1516,7 +1227,6 @@ impl Case {
             ));
         }
         if let Some(capture) = n.capture {
-            positive("micro.network.capture", capture)?;
             if capture > r_break {
                 return Err(Error::case(
                     "micro.network.capture",
@@ -1528,15 +1238,13 @@ impl Case {
             }
         }
         if let Some(target) = n.target_bonds_per_gel {
-            in_closed(
-                "micro.network.target_bonds_per_gel",
-                target,
-                0.0,
-                n.c_d as f64,
-            )?;
+            if target > n.c_d as f64 {
+                return Err(Error::case(
+                    "micro.network.target_bonds_per_gel",
+                    format!("must be <= micro.network.c_d = {}, got {target}", n.c_d),
+                ));
+            }
         }
-        non_negative("micro.network.equilibration_time", n.equilibration_time)?;
-        non_negative("micro.network.formation_time", n.formation_time)?;
         if let Some(load) = &n.load {
             if load.trim().is_empty() {
                 return Err(Error::case(
@@ -1562,37 +1270,21 @@ fn validate_maxwell(x: &MaxwellSpec) -> Result<()> {
     x.spectrum().map(|_| ())
 }
 
-fn validate_oldroyd_b(o: &OldroydBSpec) -> Result<()> {
-    positive("micro.oldroyd_b.eta_p", o.eta_p)?;
-    positive("micro.oldroyd_b.lambda", o.lambda)?;
-    Ok(())
-}
-
-fn validate_dumbbell(d: &DumbbellSpec) -> Result<()> {
-    in_range("micro.dumbbell.count", d.count, 1, 10_000_000)?;
-    positive("micro.dumbbell.eta_p", d.eta_p)?;
-    positive("micro.dumbbell.lambda", d.lambda)?;
-    positive("micro.dumbbell.kbt", d.kbt)?;
-    positive("micro.dumbbell.b", d.b)?;
-    let spring = match d.spring {
-        SpringKind::Hookean => None,
-        SpringKind::FeneP => Some("fene_p"),
-        SpringKind::Fene => Some("fene"),
-    };
-    if let Some(spring) = spring {
-        if d.b < 3.0 {
-            return Err(Error::case(
-                "micro.dumbbell.b",
-                format!(
-                    "must be >= 3 for spring `{spring}`, got {}; b = H Q0^2 / kBT <= 2 leaves the \
-                     spring no room to fluctuate",
-                    d.b
-                ),
-            ));
-        }
+/// [micro.dumbbell]: what depends on more than one key (its own ranges are on its fields).
+fn validate_dumbbell(d: &DumbbellSpec, dim: usize) -> Result<()> {
+    let min_b = (dim + 2) as f64;
+    if d.spring != SpringKind::Hookean && d.b <= min_b {
+        return Err(Error::case(
+            "micro.dumbbell.b",
+            format!(
+                "must be > D + 2 = {min_b} for spring `{}`, got {}; the finite extensibility \
+                 b = H Q0^2 / kBT must leave the spring room to fluctuate in D dimensions",
+                d.spring.name(),
+                d.b
+            ),
+        ));
     }
     if let Some(dt) = d.dt {
-        positive("micro.dumbbell.dt", dt)?;
         if dt >= 0.5 * d.lambda {
             return Err(Error::case(
                 "micro.dumbbell.dt",
@@ -1607,13 +1299,7 @@ fn validate_dumbbell(d: &DumbbellSpec) -> Result<()> {
     Ok(())
 }
 
-/// A strain amplitude in (0, 10].
-fn amplitude(key: &str, v: f64) -> Result<()> {
-    in_half_open(key, v, 0.0, 10.0)
-}
-
 fn validate_saos(s: &SaosSpec) -> Result<()> {
-    amplitude("saos.gamma0", s.gamma0)?;
     let range = [
         ("saos.omega_min", s.omega_min.is_some()),
         ("saos.omega_max", s.omega_max.is_some()),
@@ -1631,17 +1317,13 @@ fn validate_saos(s: &SaosSpec) -> Result<()> {
                 ),
             ))
         }
-        Some(omegas) => {
-            if omegas.is_empty() {
-                return Err(Error::case(
-                    "saos.omegas",
-                    "must list at least one frequency (each > 0), got []",
-                ));
-            }
-            for (i, &w) in omegas.iter().enumerate() {
-                positive(&format!("saos.omegas[{i}]"), w)?;
-            }
+        Some(omegas) if omegas.is_empty() => {
+            return Err(Error::case(
+                "saos.omegas",
+                "must list at least one frequency (each > 0), got []",
+            ))
         }
+        Some(_) => {}
         None if range_given.is_empty() => {
             return Err(Error::case(
                 "saos.omegas",
@@ -1660,50 +1342,17 @@ fn validate_saos(s: &SaosSpec) -> Result<()> {
                     ),
                 ));
             }
-            let (lo, hi, n) = (
+            let (lo, hi) = (
                 s.omega_min.unwrap_or_default(),
                 s.omega_max.unwrap_or_default(),
-                s.n_omega.unwrap_or_default(),
             );
-            positive("saos.omega_min", lo)?;
-            finite("saos.omega_max", hi)?;
             if hi <= lo {
                 return Err(Error::case(
                     "saos.omega_max",
                     format!("must be > saos.omega_min = {lo}, got {hi}"),
                 ));
             }
-            at_least_one("saos.n_omega", n as u64)?;
-            at_most(
-                "saos.n_omega",
-                n as u64,
-                MAX_FREQUENCIES as u64,
-                "frequencies",
-            )?;
         }
-    }
-    at_least_one("saos.cycles", s.cycles as u64)?;
-    at_most("saos.cycles", s.cycles as u64, MAX_CYCLES as u64, "cycles")?;
-    at_most(
-        "saos.transient_cycles",
-        s.transient_cycles as u64,
-        MAX_CYCLES as u64,
-        "cycles",
-    )?;
-    at_most(
-        "saos.spans_per_cycle",
-        s.spans_per_cycle as u64,
-        MAX_SPANS_PER_CYCLE as u64,
-        "spans per cycle",
-    )?;
-    if s.spans_per_cycle < 8 {
-        return Err(Error::case(
-            "saos.spans_per_cycle",
-            format!(
-                "must be >= 8 (stress samples per cycle to fit G', G''), got {}",
-                s.spans_per_cycle
-            ),
-        ));
     }
     if let Some(amps) = &s.amplitudes {
         if amps.is_empty() {
@@ -1711,9 +1360,6 @@ fn validate_saos(s: &SaosSpec) -> Result<()> {
                 "saos.amplitudes",
                 "must list at least one strain amplitude (each in (0, 10]) if given, got []",
             ));
-        }
-        for (i, &a) in amps.iter().enumerate() {
-            amplitude(&format!("saos.amplitudes[{i}]"), a)?;
         }
     }
     saos_spans(s)

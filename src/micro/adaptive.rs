@@ -271,7 +271,7 @@ mod tests {
     fn counting(count: Arc<AtomicUsize>) -> Factory<2> {
         Arc::new(move |_, _| {
             count.fetch_add(1, Ordering::SeqCst);
-            Ok(Box::new(OldroydB::<2>::new(1.0, 0.5)?) as Box<dyn MicroModel<2>>)
+            Ok(Box::new(OldroydB::<2>::new(1.0, 0.5)) as Box<dyn MicroModel<2>>)
         })
     }
 

@@ -149,65 +149,6 @@ impl DumbbellParams {
     pub fn modulus(&self) -> f64 {
         self.eta_p / self.lambda
     }
-
-    fn validate<const D: usize>(&self) -> Result<()> {
-        if self.count < 2 {
-            return Err(Error::case(
-                "micro.dumbbell.count",
-                format!("need at least 2 dumbbells, got {}", self.count),
-            ));
-        }
-        let positive = |key: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(Error::case(key, format!("must be finite and > 0, got {v}")))
-            }
-        };
-        if !(self.eta_p.is_finite() && self.eta_p >= 0.0) {
-            return Err(Error::case(
-                "micro.dumbbell.eta_p",
-                format!("must be finite and >= 0, got {}", self.eta_p),
-            ));
-        }
-        positive("micro.dumbbell.lambda", self.lambda)?;
-        positive("micro.dumbbell.kbt", self.kbt)?;
-        positive("micro.dumbbell.dt", self.dt)?;
-        if let Spring::FeneP { b } | Spring::Fene { b } = self.spring {
-            let min = (D + 2) as f64;
-            if !(b.is_finite() && b > min) {
-                return Err(Error::case(
-                    "micro.dumbbell.b",
-                    format!(
-                        "finite extensibility b = H Q0^2/kBT must be finite and > D + 2 = {min}, \
-                         got {b}"
-                    ),
-                ));
-            }
-        }
-        let limit = 0.5 * self.lambda;
-        if self.dt >= limit {
-            return Err(Error::case(
-                "micro.dumbbell.dt",
-                format!(
-                    "time step {} must be below lambda/2 = {limit}, the spring relaxation \
-                     limit ({}); use dt <= lambda/20 for accurate stresses",
-                    self.dt,
-                    match self.spring {
-                        Spring::Hookean => {
-                            "the exact Hookean step is stable at any dt, but the stress is \
-                             sampled once per step and would not resolve relaxation"
-                        }
-                        _ => {
-                            "the explicit predictor of the FENE step meets a spring that \
-                             stiffens as 1/(1 - Q^2/Q0^2), so it loses accuracy well before"
-                        }
-                    }
-                ),
-            ));
-        }
-        Ok(())
-    }
 }
 
 /// An ensemble of Brownian dumbbells with its own random stream.
@@ -313,8 +254,7 @@ fn fene_p_factor(m: f64, b: f64, eps: f64) -> f64 {
 
 impl<const D: usize> Dumbbells<D> {
     /// An ensemble in equilibrium drawn from stream `stream(seed, id)`.
-    pub fn new(params: DumbbellParams, seed: u64, id: u64) -> Result<Self> {
-        params.validate::<D>()?;
+    pub fn new(params: DumbbellParams, seed: u64, id: u64) -> Self {
         let mut rng = stream(seed, id);
         let z = Ziggurat::get();
         let b = params.spring.b();
@@ -356,7 +296,7 @@ impl<const D: usize> Dumbbells<D> {
             max_extension: 0.0,
         };
         me.max_extension = me.current_extension();
-        Ok(me)
+        me
     }
 
     /// The parameters.

@@ -86,27 +86,15 @@ pub struct OldroydB<const D: usize> {
 }
 
 impl<const D: usize> OldroydB<D> {
-    /// Polymer viscosity `eta_p` >= 0 and relaxation time `lambda` > 0, starting at rest
-    /// (c = I, zero stress).
-    pub fn new(eta_p: f64, lambda: f64) -> Result<Self> {
-        if !(eta_p.is_finite() && eta_p >= 0.0) {
-            return Err(Error::case(
-                "micro.oldroyd_b.eta_p",
-                format!("polymer viscosity must be finite and >= 0, got {eta_p}"),
-            ));
-        }
-        if !(lambda.is_finite() && lambda > 0.0) {
-            return Err(Error::case(
-                "micro.oldroyd_b.lambda",
-                format!("relaxation time must be finite and > 0, got {lambda}"),
-            ));
-        }
-        Ok(OldroydB {
+    /// Polymer viscosity `eta_p` [viscosity] and relaxation time `lambda` > 0 [time], as
+    /// the case has validated them, starting at rest (c = I, zero stress).
+    pub fn new(eta_p: f64, lambda: f64) -> Self {
+        OldroydB {
             eta_p,
             lambda,
             c: Matrix::<D>::identity(),
             time: 0.0,
-        })
+        }
     }
 
     /// Modulus G = eta_p/lambda.

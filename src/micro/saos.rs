@@ -17,17 +17,6 @@ use crate::micro::stress::batch_mean_stderr;
 use crate::{Error, Result};
 use std::f64::consts::PI;
 
-/// Most spans per cycle (`saos.spans_per_cycle`), 10^6: each span is one call of the micro
-/// model and three values of the fit per span are held, so a larger count fits no better
-/// and only costs (the default 50 resolves a cycle to 3e-3).
-pub const MAX_SPANS_PER_CYCLE: usize = 1_000_000;
-/// Most cycles, measured or transient (`saos.cycles`, `saos.transient_cycles`), 10^6: a
-/// modulus per measured cycle is held, and the error of their mean is long converged.
-pub const MAX_CYCLES: usize = 1_000_000;
-/// Most frequencies of a log range (`saos.n_omega`), 10^4: ten thousand points per curve,
-/// beyond any measured one.
-pub const MAX_FREQUENCIES: usize = 10_000;
-
 /// One frequency of an oscillatory-shear measurement.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SaosPoint {
@@ -73,33 +62,6 @@ pub fn oscillate<const D: usize>(
 ) -> Result<SaosPoint> {
     if D < 2 {
         return Err(Error::case("saos", "oscillatory shear needs D >= 2"));
-    }
-    if !(gamma0.is_finite() && gamma0 > 0.0) {
-        return Err(Error::case(
-            "saos.gamma0",
-            format!("strain amplitude must be finite and > 0, got {gamma0}"),
-        ));
-    }
-    if !(omega.is_finite() && omega > 0.0) {
-        return Err(Error::case(
-            "saos.omegas",
-            format!("angular frequency must be finite and > 0, got {omega}"),
-        ));
-    }
-    if !(1..=MAX_CYCLES).contains(&cycles) || transient_cycles > MAX_CYCLES {
-        return Err(Error::case(
-            "saos.cycles",
-            format!(
-                "need 1 to {MAX_CYCLES} measured and at most {MAX_CYCLES} transient cycles, \
-                 got {cycles} and {transient_cycles}"
-            ),
-        ));
-    }
-    if !(4..=MAX_SPANS_PER_CYCLE).contains(&spans_per_cycle) {
-        return Err(Error::case(
-            "saos.spans_per_cycle",
-            format!("need 4 to {MAX_SPANS_PER_CYCLE} spans per cycle, got {spans_per_cycle}"),
-        ));
     }
     let period = 2.0 * PI / omega;
     let n = spans_per_cycle;

@@ -254,12 +254,12 @@ pub fn coupler<const D: usize>(
         case.output.micro_box_every,
     ) {
         let ids = &case.output.micro_boxes;
-        batch.boxes = Some(match &restart {
+        batch.boxes = Some(Box::new(match &restart {
             Some((_, st)) => {
                 crate::io::fields::MicroBoxes::resume(out, ids, every, st.coupling.time)
             }
             None => crate::io::fields::MicroBoxes::new(out, ids, every),
-        });
+        }));
     }
     let mut coupler = Coupler::new(roles_transport, placement, batch, span, 0.0);
     coupler.set_filter_time(case.coupling.as_ref().map_or(0.0, |c| c.filter_time));

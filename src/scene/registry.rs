@@ -47,7 +47,7 @@ pub fn build_kind<const D: usize>(
                 .oldroyd_b
                 .as_ref()
                 .ok_or_else(|| missing("oldroyd_b"))?;
-            Box::new(OldroydB::<D>::new(p.eta_p, p.lambda)?)
+            Box::new(OldroydB::<D>::new(p.eta_p, p.lambda))
         }
         ModelKind::Dumbbell => {
             let p = micro.dumbbell.as_ref().ok_or_else(|| missing("dumbbell"))?;
@@ -58,7 +58,7 @@ pub fn build_kind<const D: usize>(
             };
             let dt = p.dt.unwrap_or(p.lambda / 100.0);
             let params = DumbbellParams::new(p.count, p.eta_p, p.lambda, p.kbt, spring, dt);
-            Box::new(Dumbbells::<D>::new(params, case.seed, id)?)
+            Box::new(Dumbbells::<D>::new(params, case.seed, id))
         }
         ModelKind::Network => Box::new(network::<D>(case, id)?.0),
         ModelKind::Maxwell => {

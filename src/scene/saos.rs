@@ -53,23 +53,6 @@ pub struct Point {
     pub g_loss_err: f64,
 }
 
-/// Steps one realization's SDPD box takes in the tasks of `s` at the box time step `dt`:
-/// every frequency, and every amplitude of the sweep at the highest, (transient_cycles +
-/// cycles) x spans_per_cycle spans of max(1, ceil(span / dt)) steps each (as the network
-/// model takes them). In f64, for the check against the step limit.
-pub fn box_steps(s: &SaosSpec, dt: f64) -> Result<f64> {
-    let omegas = s.frequencies()?;
-    let spans = s.spans_per_cycle as f64;
-    let cycles = s.cycles as f64 + s.transient_cycles as f64;
-    let per = |w: f64| {
-        let span = 2.0 * std::f64::consts::PI / w / spans;
-        cycles * spans * ((span / dt) * (1.0 - 1e-12)).ceil().max(1.0)
-    };
-    let top = omegas.iter().cloned().fold(0.0, f64::max);
-    let sweep = s.amplitudes.as_ref().map_or(0, |a| a.len()) as f64 * per(top);
-    Ok(omegas.iter().map(|&w| per(w)).sum::<f64>() + sweep)
-}
-
 /// Per-rank cache of pristine realizations: model and its initial state.
 struct Pristine<const D: usize> {
     models: BTreeMap<usize, (Box<dyn MicroModel<D>>, ModelState)>,

@@ -253,7 +253,7 @@ fn check_box_steps(case: &Case, origin: &StepOrigin) -> Result<()> {
         return Ok(());
     };
     origin.count(
-        form_steps as f64 + crate::scene::saos::box_steps(s, origin.dt)?,
+        form_steps as f64 + s.box_steps(origin.dt)?,
         "the oscillation (saos.omegas or omega_min, n_omega, saos.cycles, \
          saos.transient_cycles, saos.spans_per_cycle, saos.amplitudes) after the formation",
     )?;

@@ -3,8 +3,10 @@
 
 use std::f64::consts::PI;
 
-/// Smoothing kernels (the case reads them through `crate::io::case::KernelKind`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+/// Smoothing kernels, named in a case by `sdpd.kernel` and `macro.kernel`.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, lhmm_derive::Choice,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum KernelKind {
     /// Lucy (1977) quartic kernel, what the paper's authors use.
