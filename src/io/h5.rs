@@ -1,9 +1,12 @@
 //! Parallel HDF5 over MPI-IO for checkpoints: every rank of a communicator writes its own
-//! contiguous segment of each one-dimensional dataset in one collective call (hdf5-metno's
-//! high-level writes are independent, so the collective transfer goes through hdf5-sys, see
-//! ../shared/TOOLCHAIN.md). Each dataset `name` gets a companion `name.segments` (u64, one
-//! row `offset, length, hash` per writing rank) so a reader can verify every segment it
-//! reads: a flipped bit anywhere in the data is found, not restarted from.
+//! contiguous segment of each one-dimensional dataset in one collective call. The pitfall:
+//! hdf5-metno's high-level writes (`write_slice`) use the default transfer property list, so
+//! every rank writes independently; a collective write needs a dataset-transfer list with
+//! `H5Pset_dxpl_mpio(.., H5FD_MPIO_COLLECTIVE)`, a hyperslab selection and `H5Dwrite`, done
+//! here through hdf5-sys (docs/design.md, section 3). Each dataset `name` gets a
+//! companion `name.segments` (u64, one row `offset, length, hash` per writing rank) so a
+//! reader can verify every segment it reads: a flipped bit anywhere in the data is found,
+//! not restarted from.
 //!
 //! Reading is independent (every rank opens the file read-only on its own and reads what it
 //! needs), so a bad file fails on each rank without any collective call that could hang.
