@@ -2,8 +2,9 @@
 //! (LHMM) for pressure-sensitive adhesives.
 //!
 //! Layout (the layers, from the bottom; docs/design.md, section 2):
-//! - [`error`], [`linalg`], [`units`]: the one error type and its exit codes, small dense
-//!   D x D algebra, the physical units of the model units (`[units]`) as plain conversions;
+//! - [`error`], [`linalg`], [`units`], [`keys`]: the one error type and its exit codes,
+//!   small dense D x D algebra, the physical units of the model units (`[units]`) as plain
+//!   conversions, the case-key schema traits that `#[derive(Keys)]` implements;
 //! - [`geometry`]: vectors, matrices and the deforming periodic cell;
 //! - [`state`]: the saved state of a micro simulation (checkpoint arrays);
 //! - [`sdpd`]: kernels, neighbour search, pair forces, integrator — shared by both scales;

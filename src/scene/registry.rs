@@ -1,5 +1,9 @@
-//! Build the micro model a case names. A new model is one file in `src/micro` plus one arm
-//! here.
+//! Build the micro model a case names: the one place where a case's [micro] table meets
+//! the model constructors. A new model takes its file in `src/micro/` (and its `pub mod`
+//! line), its table in `io/case.rs` (a `ModelKind` variant, a spec struct whose fields carry
+//! their docs and ranges, a field of `MicroSpec`), one arm here, and one arm in
+//! `io::validate`'s check that the named model's table is given; the key reference, the
+//! type and range checks come with the spec struct (README, "Adding a micro model").
 
 use crate::io::case::{ModelKind, NetworkSpec, SpringKind};
 use crate::io::Case;
