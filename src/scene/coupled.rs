@@ -112,14 +112,21 @@ pub fn plan_lines<const D: usize>(
     let lambda = case.micro_parameters().map(|(_, lambda)| lambda);
     let fmt = |x: Option<f64>| x.map_or("unknown".to_string(), |v| format!("{v:.4}"));
     let n_full = assignment.full_count(n_polymer as u64);
-    // Micro particle-steps per unit of (micro = macro) time, per simulation.
+    // Micro particle-steps per unit of (micro = macro) time, per simulation. A model
+    // advances each coupling interval in whole steps of at most its dt, at least one (as
+    // `advance` does), so an interval shorter than dt still costs a full step.
+    let steps_per_interval = |dt: f64| ((c.t_coupling / dt) * (1.0 - 1e-12)).ceil().max(1.0);
     let per_sim = match micro.map(|m| m.model) {
         Some(crate::io::case::ModelKind::Dumbbell) => micro
             .and_then(|m| m.dumbbell.as_ref())
-            .map(|d| d.count as f64 / d.dt.unwrap_or(d.lambda / 100.0)),
+            .map(|d| {
+                let dt = d.dt.unwrap_or(d.lambda / 100.0);
+                d.count as f64 * steps_per_interval(dt) / c.t_coupling
+            }),
         Some(crate::io::case::ModelKind::Network) => {
             let s = crate::scene::setup::build::<D>(case, 0)?;
-            Some(s.system.particles.len() as f64 / s.system.dt())
+            let n = s.system.particles.len() as f64;
+            Some(n * steps_per_interval(s.system.dt()) / c.t_coupling)
         }
         _ => Some(0.0),
     };
