@@ -20,15 +20,36 @@
 #SBATCH --signal=TERM@{{SIGNAL_SECONDS}}
 set -euo pipefail
 
+# CASE, OUT and BINARY are relative to the directory the job was submitted from
+# ($SLURM_SUBMIT_DIR, where it runs), or absolute paths of the cluster; a BINARY without a
+# "/" is looked up in PATH. LHMM_BINARY, when set in the environment of sbatch, overrides
+# BINARY.
 CASE="{{CASE}}"
 OUT="{{OUT}}"
 BINARY="{{BINARY}}"
+if [ -n "${LHMM_BINARY:-}" ]; then
+    BINARY="$LHMM_BINARY"
+fi
+# What the site must provide, loaded by MODULES (the site's module names, `module avail`;
+# "": nothing is loaded, the environment of sbatch is already set up):
+#   - the MPI library that lhmm-mpi was built with (its shared libraries; its mpirun for
+#     LAUNCHER=mpirun; for LAUNCHER=srun a Slurm MPI plugin it supports, SRUN_MPI below);
+#   - a parallel (MPI-enabled) HDF5 built with that same MPI, the one lhmm-mpi was built
+#     against (HDF5_DIR at build time).
+# Build lhmm-mpi on the cluster with these modules loaded (cargo build --release); the job
+# stops before the run if the program does not find its libraries.
 MODULES="{{MODULES}}"
 LAUNCHER="{{LAUNCHER}}"
+# srun's MPI plugin, srun --mpi=SRUN_MPI (pmix, pmi2, ...; `srun --mpi=list`); empty: plain
+# srun, the site's MpiDefault (with MpiDefault=none an MPI program cannot start under srun).
+SRUN_MPI="{{SRUN_MPI}}"
 NTASKS="{{NTASKS}}"
 TIME_SECONDS="{{TIME_SECONDS}}"
 SIGNAL_SECONDS="{{SIGNAL_SECONDS}}"
 EXTRA_ARGS=({{EXTRA_ARGS}})
+
+# Relative paths are the submission directory's (Slurm starts there unless --chdir).
+cd "${SLURM_SUBMIT_DIR:-.}"
 
 # One rank per core: nothing may start threads behind MPI's back (BLAS, HDF5 filters).
 export OMP_NUM_THREADS=1
@@ -51,14 +72,41 @@ load_modules() {
     set -u
 }
 
+# The program and the case must be there, and the program must find its shared libraries
+# (the MPI and HDF5 of MODULES): stop now rather than in every rank's MPI_Init.
+check_program() {
+    local path missing
+    if ! path="$(command -v "$BINARY")"; then
+        echo "error: the program '$BINARY' is not found from $PWD; render with --job-binary" \
+            "PATH (relative to the submission directory), or set LHMM_BINARY when submitting" >&2
+        exit 4
+    fi
+    if command -v ldd >/dev/null 2>&1; then
+        missing="$(ldd "$path" 2>/dev/null | grep 'not found' || true)"
+        if [ -n "$missing" ]; then
+            echo "error: $path does not find its shared libraries (MODULES is '$MODULES'):" >&2
+            echo "$missing" >&2
+            exit 4
+        fi
+    fi
+    if [ ! -f "$CASE" ]; then
+        echo "error: the case file '$CASE' is not found from $PWD" >&2
+        exit 2
+    fi
+}
+
 # Run lhmm-mpi ARGS... on every task through LAUNCHER; sets RC to its exit code.
 run_program() {
     RC=0
     case "$LAUNCHER" in
         srun)
             # srun takes the task layout from the allocation; the --signal above reaches
-            # the ranks directly.
-            srun --cpu-bind=cores "$BINARY" "$@" || RC=$?
+            # the ranks directly. --mpi tells the MPI library its rank (PMIx, PMI-2).
+            local mpi=()
+            if [ -n "$SRUN_MPI" ]; then
+                mpi=(--mpi="$SRUN_MPI")
+            fi
+            srun "${mpi[@]}" --cpu-bind=cores "$BINARY" "$@" || RC=$?
             ;;
         mpirun)
             # Slurm's --signal reaches the job steps (mpirun's daemons), not mpirun in the
@@ -98,6 +146,7 @@ explain() {
 }
 
 load_modules
+check_program
 mkdir -p "$OUT"
 
 # A checkpoint in OUT means an earlier job of this run was interrupted: continue it.
@@ -106,8 +155,8 @@ if compgen -G "$OUT/checkpoints/checkpoint-*.h5" >/dev/null; then
     RESTART=(--restart latest)
 fi
 
-echo "job ${SLURM_JOB_ID:-?}: $NTASKS ranks ($LAUNCHER), case $CASE, out $OUT," \
-    "${RESTART[*]:-from scratch}, started $(date -Is)"
+echo "job ${SLURM_JOB_ID:-?}: $NTASKS ranks ($LAUNCHER${SRUN_MPI:+ --mpi=$SRUN_MPI})," \
+    "program $BINARY, case $CASE, out $OUT, ${RESTART[*]:-from scratch}, started $(date -Is)"
 run_program "$CASE" --out "$OUT" "${RESTART[@]}" "${EXTRA_ARGS[@]}"
 echo "lhmm-mpi exited with $RC: $(explain "$RC")"
 if [ "$RC" -eq 5 ]; then

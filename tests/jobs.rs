@@ -1,10 +1,12 @@
 //! The Slurm job templates (`jobs/`) and `scripts/render-job`, without Slurm.
 //!
 //! Rendering: every template renders for the benchmark case at 1 and 4 nodes with one rank
-//! per core, lints with `bash -n`, and a bad command line, a missing case or a case that
-//! `lhmm-mpi --check` refuses is refused with a message. Chaining: the rendered
-//! `chain.sbatch` (and `array.sbatch`) run under bash with fake `sbatch`, `scancel`, `srun`
-//! and `mpirun` on PATH and a fake program that exits with a chosen code.
+//! per core, lints with `bash -n`, names the case, the output and the program relative to
+//! the submission directory (no path of the rendering machine), and a bad command line, a
+//! missing case or a case that `lhmm-mpi --check` refuses is refused with a message.
+//! Chaining: the rendered `chain.sbatch` (and `array.sbatch`) run under bash with fake
+//! `sbatch`, `scancel`, `srun` and `mpirun` on PATH and a fake program that exits with a
+//! chosen code. `scripts/slurm-local` runs them under a real (local) Slurm; not here.
 
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
@@ -34,8 +36,13 @@ fn text(bytes: &[u8]) -> String {
 /// Run `scripts/render-job ARGS...` from the crate root (the singleton `--check` run of
 /// lhmm-mpi needs OpenMPI's permission to run as root, as in CI).
 fn render_job(args: &[&str]) -> Output {
+    render_job_in(Path::new(ROOT), args)
+}
+
+/// Run `scripts/render-job ARGS...` from `dir` (the submission directory by default).
+fn render_job_in(dir: &Path, args: &[&str]) -> Output {
     Command::new(Path::new(ROOT).join("scripts/render-job"))
-        .current_dir(ROOT)
+        .current_dir(dir)
         .args(args)
         .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
@@ -142,15 +149,27 @@ fn rendered_templates_have_one_rank_per_core_and_no_placeholders() {
                 "#SBATCH --time=02:00:00".to_string(),
                 "#SBATCH --signal=TERM@300".to_string(),
                 "export OMP_NUM_THREADS=1".to_string(),
-                format!("BINARY=\"{BIN}\""),
+                // Paths as the job sees them from the submission directory (here the crate
+                // root); the checking binary lies outside it, so the job runs lhmm-mpi
+                // from its PATH.
+                format!("CASE=\"{CASE}\""),
+                "OUT=\"runs/tensile-network\"".to_string(),
+                "BINARY=\"lhmm-mpi\"".to_string(),
+                "cd \"${SLURM_SUBMIT_DIR:-.}\"".to_string(),
                 "MODULES=\"gcc openmpi hdf5\"".to_string(),
+                "SRUN_MPI=\"\"".to_string(),
             ] {
                 assert!(
                     script.lines().any(|l| l.trim() == line),
                     "{template} at {nodes} nodes: no line {line:?}\n{script}"
                 );
             }
-            assert!(script.contains("srun --cpu-bind=cores"));
+            assert!(!script.contains(ROOT), "{template}: a path of this machine\n{script}");
+            assert!(!script.contains(BIN), "{template}: the checking binary\n{script}");
+            assert!(stderr.contains("runs 'lhmm-mpi' from its PATH"), "{stderr}");
+            // The site's part: an MPI and a parallel HDF5 of the same build.
+            assert!(script.contains("a parallel (MPI-enabled) HDF5 built with that same MPI"));
+            assert!(script.contains("srun \"${mpi[@]}\" --cpu-bind=cores"));
             if template == "array" {
                 assert!(script.contains("#SBATCH --array=1-5%1"));
             }
@@ -195,6 +214,22 @@ fn bad_command_lines_and_missing_cases_are_refused() {
     assert_refused(
         &with(&["chain", CASE, "--nodes", "1", "--launcher", "aprun"]),
         &["--launcher must be srun or mpirun, got 'aprun'"],
+    );
+    assert_refused(
+        &with(&["chain", CASE, "--nodes", "1", "--launcher", "mpirun", "--srun-mpi", "pmix"]),
+        &["--srun-mpi pmix is srun's MPI plugin", "--launcher mpirun"],
+    );
+    assert_refused(
+        &with(&["chain", CASE, "--nodes", "1", "--srun-mpi", "pmix --exclusive"]),
+        &["--srun-mpi must be a plugin name"],
+    );
+    assert_refused(
+        &with(&["chain", CASE, "--nodes", "2", "--ntasks", "225"]),
+        &["--ntasks 225 must be between --nodes 2 and nodes x cores per node 224"],
+    );
+    assert_refused(
+        &with(&["chain", CASE, "--nodes", "1", "--submit-dir", "no/such/dir"]),
+        &["--submit-dir 'no/such/dir' is not a directory"],
     );
     assert_refused(
         &with(&["chain", CASE, "--nodes", "1", "--time", "90 minutes"]),
@@ -328,6 +363,8 @@ impl FakeCluster {
             "3",
             "--binary",
             fake.to_str().expect("utf-8"),
+            "--job-binary",
+            fake.to_str().expect("utf-8"),
             "--out",
             self.out.to_str().expect("utf-8"),
             "-o",
@@ -366,6 +403,9 @@ impl FakeCluster {
             .env("FAKE_SUMMARY", if summary { "1" } else { "0" })
             .env_remove("SLURM_JOB_ID")
             .env_remove("SLURM_ARRAY_JOB_ID")
+            .env_remove("LHMM_BINARY")
+            // Rendered from the crate root: the job's relative case path is the root's.
+            .env("SLURM_SUBMIT_DIR", ROOT)
             .envs(env.iter().copied())
             .output()
             .expect("run the job with bash")
@@ -422,6 +462,7 @@ fn chain_submits_its_successor_and_cancels_it_when_finished() {
         program[0].contains(&format!("--out {}", fake.out.display())),
         "{program:?}"
     );
+    // Plain srun: no --mpi unless rendered with --srun-mpi.
     assert!(
         fake.log("launcher")[0].starts_with("srun --cpu-bind=cores "),
         "{:?}",
@@ -657,4 +698,188 @@ fn the_psa_production_jobs_render_for_every_case() {
         .output()
         .unwrap();
     assert_eq!(bad.status.code(), Some(2), "{}", text(&bad.stderr));
+}
+
+#[test]
+fn srun_takes_the_rendered_mpi_plugin_and_lhmm_binary_overrides_the_program() {
+    let fake = FakeCluster::new("srun-mpi");
+    let job = fake.render("chain", &["--srun-mpi", "pmix"]);
+    let script = std::fs::read_to_string(&job).expect("job");
+    assert!(script.lines().any(|l| l == "SRUN_MPI=\"pmix\""), "{script}");
+    let out = fake.run(&job, &[], &JOB, 0, true);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let launcher = fake.log("launcher");
+    let program = fake.bin.join("fake-lhmm");
+    assert_eq!(
+        launcher[0],
+        format!(
+            "srun --mpi=pmix --cpu-bind=cores {} {CASE} --out {}",
+            program.display(),
+            fake.out.display()
+        ),
+        "{launcher:?}"
+    );
+    assert!(text(&out.stdout).contains("(srun --mpi=pmix)"), "{}", describe(&out));
+
+    // LHMM_BINARY in the job's environment (set at submission) names the program instead.
+    std::fs::remove_file(fake.out.join("summary.json")).expect("summary");
+    let other = fake.bin.join("other-lhmm");
+    write_executable(&other, FAKE_PROGRAM);
+    let other_s = other.to_str().expect("utf-8");
+    let out = fake.run(&job, &[], &[JOB[0], ("LHMM_BINARY", other_s)], 0, true);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    assert!(
+        fake.log("launcher")[0].contains(&format!(" {other_s} ")),
+        "{:?}",
+        fake.log("launcher")
+    );
+}
+
+#[test]
+fn a_missing_program_or_case_stops_the_job_before_the_run() {
+    let fake = FakeCluster::new("missing");
+    let job = fake.render("chain", &[]);
+    let gone = fake.dir.join("no-such-lhmm");
+    let gone = gone.to_str().expect("utf-8");
+    let out = fake.run(&job, &[], &[JOB[0], ("LHMM_BINARY", gone)], 0, true);
+    assert_eq!(out.status.code(), Some(4), "{}", describe(&out));
+    assert!(text(&out.stderr).contains("is not found"), "{}", describe(&out));
+    assert!(fake.log("launcher").is_empty() && fake.log("sbatch").is_empty());
+    // From another submission directory the relative case path does not resolve.
+    let out = fake.run(&job, &[], &[JOB[0], ("SLURM_SUBMIT_DIR", "/")], 0, true);
+    assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
+    assert!(
+        text(&out.stderr).contains(&format!("the case file '{CASE}' is not found from /")),
+        "{}",
+        describe(&out)
+    );
+    assert!(fake.log("launcher").is_empty());
+}
+
+#[test]
+fn rendered_jobs_hold_no_path_of_the_rendering_machine() {
+    // A submission directory of its own, with the case in it; the checking binary lies
+    // outside it.
+    let dir = temp_dir("portable");
+    let case = std::fs::read_to_string(Path::new(ROOT).join(CASE)).expect("case");
+    std::fs::create_dir_all(dir.join("cases")).expect("cases");
+    std::fs::write(dir.join("cases/film.toml"), case).expect("case copy");
+    let dir_s = dir.to_str().expect("utf-8");
+    for template in ["marenostrum", "chain", "array"] {
+        for launcher in [["--launcher", "srun"], ["--launcher", "mpirun"]] {
+            let mut args = vec![template, "cases/film.toml", "--nodes", "2", "--binary", BIN];
+            args.extend_from_slice(&launcher);
+            let out = render_job_in(&dir, &args);
+            assert!(out.status.success(), "{}", text(&out.stderr));
+            let script = text(&out.stdout);
+            for path in [dir_s, ROOT, BIN] {
+                assert!(
+                    !script.contains(path),
+                    "{template} {launcher:?}: {path} in the job\n{script}"
+                );
+            }
+            for line in [
+                "CASE=\"cases/film.toml\"",
+                "OUT=\"runs/film\"",
+                "BINARY=\"lhmm-mpi\"",
+            ] {
+                assert!(script.lines().any(|l| l == line), "no {line:?}\n{script}");
+            }
+        }
+    }
+    // A program inside the submission directory is named by its relative path; given as
+    // an absolute path, or from another current directory with --submit-dir, the same.
+    std::fs::create_dir_all(dir.join("bin")).expect("bin");
+    std::os::unix::fs::symlink(BIN, dir.join("bin/lhmm-mpi")).expect("symlink");
+    let abs_case = dir.join("cases/film.toml");
+    let abs_bin = dir.join("bin/lhmm-mpi");
+    let abs_out = dir.join("runs/one");
+    for (cwd, extra) in [
+        (dir.clone(), vec![]),
+        (PathBuf::from("/"), vec!["--submit-dir", dir_s]),
+    ] {
+        let mut args = vec![
+            "chain",
+            abs_case.to_str().unwrap(),
+            "--nodes",
+            "1",
+            "--binary",
+            abs_bin.to_str().unwrap(),
+            "--out",
+            abs_out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(&extra);
+        let out = render_job_in(&cwd, &args);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let script = text(&out.stdout);
+        assert!(!script.contains(dir_s), "{script}");
+        for line in [
+            "CASE=\"cases/film.toml\"",
+            "OUT=\"runs/one\"",
+            "BINARY=\"bin/lhmm-mpi\"",
+        ] {
+            assert!(script.lines().any(|l| l == line), "no {line:?}\n{script}");
+        }
+    }
+    // --job-binary is written as given (a path of the cluster); so is an absolute --out
+    // outside the submission directory, with a note.
+    let out = render_job_in(
+        &dir,
+        &[
+            "chain",
+            "cases/film.toml",
+            "--nodes",
+            "1",
+            "--binary",
+            BIN,
+            "--job-binary",
+            "$HOME/lhmm/lhmm-mpi",
+        ],
+    );
+    assert_refused(&out, &["--job-binary must not contain"]);
+    let out = render_job_in(
+        &dir,
+        &[
+            "chain",
+            "cases/film.toml",
+            "--nodes",
+            "1",
+            "--binary",
+            BIN,
+            "--job-binary",
+            "/apps/lhmm/bin/lhmm-mpi",
+            "--out",
+            "/gpfs/scratch/run1",
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let script = text(&out.stdout);
+    assert!(script.contains("BINARY=\"/apps/lhmm/bin/lhmm-mpi\""), "{script}");
+    assert!(script.contains("OUT=\"/gpfs/scratch/run1\""), "{script}");
+    assert!(
+        text(&out.stderr).contains("--out is outside the submission directory"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn ntasks_sizes_a_job_below_its_nodes_cores() {
+    let fake = FakeCluster::new("ntasks");
+    let job = fake.render("marenostrum", &["--ntasks", "40", "--launcher", "mpirun"]);
+    let script = std::fs::read_to_string(&job).expect("job");
+    for line in [
+        "#SBATCH --nodes=2",
+        "#SBATCH --ntasks=40",
+        "#SBATCH --ntasks-per-node=20",
+    ] {
+        assert!(script.lines().any(|l| l == line), "no {line:?}\n{script}");
+    }
+    let out = fake.run(&job, &[], &JOB, 0, true);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    assert!(
+        fake.log("launcher")[0].starts_with("mpirun -n 40 "),
+        "{:?}",
+        fake.log("launcher")
+    );
 }
