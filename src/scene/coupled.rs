@@ -117,12 +117,12 @@ pub fn plan_lines<const D: usize>(
     // `advance` does), so an interval shorter than dt still costs a full step.
     let steps_per_interval = |dt: f64| ((c.t_coupling / dt) * (1.0 - 1e-12)).ceil().max(1.0);
     let per_sim = match micro.map(|m| m.model) {
-        Some(crate::io::case::ModelKind::Dumbbell) => micro
-            .and_then(|m| m.dumbbell.as_ref())
-            .map(|d| {
+        Some(crate::io::case::ModelKind::Dumbbell) => {
+            micro.and_then(|m| m.dumbbell.as_ref()).map(|d| {
                 let dt = d.dt.unwrap_or(d.lambda / 100.0);
                 d.count as f64 * steps_per_interval(dt) / c.t_coupling
-            }),
+            })
+        }
         Some(crate::io::case::ModelKind::Network) => {
             let s = crate::scene::setup::build::<D>(case, 0)?;
             let n = s.system.particles.len() as f64;
