@@ -100,13 +100,17 @@ fn check_jobs_renders_and_lints_every_template() {
         text(&out.stderr)
     );
     for name in ["marenostrum", "chain", "array"] {
-        for variant in ["1-srun", "4-srun", "1-mpirun"] {
+        for variant in ["1-srun", "4-srun", "1-srun-pmix", "1-mpirun"] {
             assert!(
                 stdout.contains(&format!("ok   {name}-{variant}")),
                 "{name}-{variant} missing:\n{stdout}"
             );
         }
     }
+    assert!(
+        stdout.contains("ok   psa-study --jobs (9 jobs)"),
+        "{stdout}"
+    );
 }
 
 #[test]
@@ -164,8 +168,14 @@ fn rendered_templates_have_one_rank_per_core_and_no_placeholders() {
                     "{template} at {nodes} nodes: no line {line:?}\n{script}"
                 );
             }
-            assert!(!script.contains(ROOT), "{template}: a path of this machine\n{script}");
-            assert!(!script.contains(BIN), "{template}: the checking binary\n{script}");
+            assert!(
+                !script.contains(ROOT),
+                "{template}: a path of this machine\n{script}"
+            );
+            assert!(
+                !script.contains(BIN),
+                "{template}: the checking binary\n{script}"
+            );
             assert!(stderr.contains("runs 'lhmm-mpi' from its PATH"), "{stderr}");
             // The site's part: an MPI and a parallel HDF5 of the same build.
             assert!(script.contains("a parallel (MPI-enabled) HDF5 built with that same MPI"));
@@ -216,11 +226,27 @@ fn bad_command_lines_and_missing_cases_are_refused() {
         &["--launcher must be srun or mpirun, got 'aprun'"],
     );
     assert_refused(
-        &with(&["chain", CASE, "--nodes", "1", "--launcher", "mpirun", "--srun-mpi", "pmix"]),
+        &with(&[
+            "chain",
+            CASE,
+            "--nodes",
+            "1",
+            "--launcher",
+            "mpirun",
+            "--srun-mpi",
+            "pmix",
+        ]),
         &["--srun-mpi pmix is srun's MPI plugin", "--launcher mpirun"],
     );
     assert_refused(
-        &with(&["chain", CASE, "--nodes", "1", "--srun-mpi", "pmix --exclusive"]),
+        &with(&[
+            "chain",
+            CASE,
+            "--nodes",
+            "1",
+            "--srun-mpi",
+            "pmix --exclusive",
+        ]),
         &["--srun-mpi must be a plugin name"],
     );
     assert_refused(
@@ -617,30 +643,62 @@ fn single_job_restarts_from_a_checkpoint_and_reports_the_interruption() {
     assert!(text(&out.stdout).contains("interrupted by the time limit"));
 }
 
+/// The value of `#SBATCH --KEY=VALUE` in a rendered job.
+fn sbatch_value(script: &str, key: &str) -> String {
+    let prefix = format!("#SBATCH --{key}=");
+    script
+        .lines()
+        .find_map(|l| l.strip_prefix(&prefix))
+        .unwrap_or_else(|| panic!("no {prefix}\n{script}"))
+        .to_string()
+}
+
+/// Seconds of a Slurm time HH:MM:SS.
+fn seconds(time: &str) -> u64 {
+    let parts: Vec<u64> = time
+        .split(':')
+        .map(|p| p.parse().expect("number"))
+        .collect();
+    assert_eq!(parts.len(), 3, "{time}");
+    parts[0] * 3600 + parts[1] * 60 + parts[2]
+}
+
+fn psa_study(args: &[&str], jobs: &Path) -> Output {
+    Command::new(Path::new(ROOT).join("scripts/psa-study"))
+        .current_dir(ROOT)
+        .arg("--jobs")
+        .arg(jobs)
+        .args(args)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env_remove("LHMM_BINARY")
+        .output()
+        .expect("run scripts/psa-study")
+}
+
 #[test]
 fn the_psa_production_jobs_render_for_every_case() {
     // With the check: every production case passes `lhmm-mpi --check` (the binary under
-    // test), and each job runs its own case into its own directory.
+    // test), and each job runs its own case into its own directory, sized by its work.
     let dir = temp_dir("psa");
-    let out = Command::new(Path::new(ROOT).join("scripts/psa-study"))
-        .current_dir(ROOT)
-        .args(["--jobs"])
-        .arg(&dir)
-        .args(["--nodes", "2", "--account", "bsc99", "--binary", BIN])
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .output()
-        .expect("run scripts/psa-study");
+    let out = psa_study(&["--account", "bsc99", "--binary", BIN], &dir);
     assert!(out.status.success(), "{}", text(&out.stderr));
+    let plan = std::fs::read_to_string(dir.join("plan.txt")).expect("plan.txt");
+    assert!(text(&out.stdout).contains(&plan), "the plan is printed");
     for s in ["ad1", "ad2", "ad3", "ad4"] {
+        let mut nodes = Vec::new();
         for kind in ["saos", "tensile"] {
             let job = dir.join(format!("{s}-{kind}.sbatch"));
             bash_n(&job);
             let script = std::fs::read_to_string(&job).unwrap();
-            let case = format!("cases/psa/production/{s}-{kind}.toml");
+            let case = format!("CASE=\"cases/psa/production/{s}-{kind}.toml\"");
             assert!(script.contains(&case), "{} runs {case}", job.display());
             assert!(script.contains(&format!("runs/{s}-{kind}")));
-            assert!(script.contains("#SBATCH --ntasks=224"), "{}", job.display());
+            assert!(
+                !script.contains(ROOT),
+                "{}: a path of this machine",
+                job.display()
+            );
             // The tensile runs chain with checkpoints; SAOS is one job.
             assert_eq!(
                 script.contains("--dependency=afterany"),
@@ -648,7 +706,70 @@ fn the_psa_production_jobs_render_for_every_case() {
                 "{}",
                 job.display()
             );
+            // Sized by the work --check states: SAOS has 40 tasks (8 frequencies x 5
+            // replicas) and gets one node with 40 ranks, the tensile run one rank per core
+            // on the nodes its 1152 micro simulations keep busy.
+            let n: u64 = sbatch_value(&script, "nodes").parse().unwrap();
+            let ranks: u64 = sbatch_value(&script, "ntasks").parse().unwrap();
+            if kind == "saos" {
+                assert_eq!((n, ranks), (1, 40), "{}", job.display());
+            } else {
+                assert_eq!(ranks, n * 112, "{}", job.display());
+                assert!(ranks <= 1152, "{}", job.display());
+            }
+            // The limit comes from the model: at least 10 min, within --max-time.
+            let time = seconds(&sbatch_value(&script, "time"));
+            assert!((600..=24 * 3600).contains(&time), "{}", job.display());
+            let line = plan
+                .lines()
+                .find(|l| l.starts_with(&format!("{s}-{kind} ")))
+                .unwrap_or_else(|| panic!("{s}-{kind} not in the plan\n{plan}"));
+            assert!(line.contains(&sbatch_value(&script, "time")), "{line}");
+            nodes.push(n);
         }
+        assert!(
+            nodes[0] < nodes[1],
+            "{s}: SAOS needs fewer nodes than tensile: {nodes:?}"
+        );
+    }
+    // A cap on the nodes, and a site limit shorter than a run: the tensile chain gets more
+    // links of that length.
+    let capped = dir.join("capped");
+    let out = psa_study(
+        &[
+            "--max-nodes",
+            "1",
+            "--max-time",
+            "00:12:00",
+            "--rate",
+            "2e5",
+            "--binary",
+            BIN,
+        ],
+        &capped,
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let tensile = std::fs::read_to_string(capped.join("ad2-tensile.sbatch")).unwrap();
+    assert_eq!(sbatch_value(&tensile, "nodes"), "1");
+    assert_eq!(sbatch_value(&tensile, "time"), "00:12:00");
+    let links: u64 = tensile
+        .lines()
+        .find_map(|l| l.strip_prefix("MAX_JOBS=\""))
+        .and_then(|v| v.trim_end_matches('"').parse().ok())
+        .expect("MAX_JOBS");
+    assert!(links > 2, "a chain of {links} links\n{tensile}");
+    // What psa-study sets itself is refused.
+    for (bad, why) in [
+        (["--nodes", "2"], "sizes each job by its work"),
+        (["--time", "01:00:00"], "sizes each job by its work"),
+        (
+            ["--no-check", "--account"],
+            "sizes the jobs from lhmm-mpi --check",
+        ),
+    ] {
+        let out = psa_study(&[bad[0], bad[1], "--binary", BIN], &dir.join("bad"));
+        assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+        assert!(text(&out.stderr).contains(why), "{}", text(&out.stderr));
     }
     // The production calibration of AD1 is a job too.
     let cal = std::fs::read_to_string(dir.join("calibrate-ad1.sbatch")).unwrap();
@@ -671,17 +792,8 @@ fn the_psa_production_jobs_render_for_every_case() {
     let calibrated = prod.unwrap().replace("k_s = 55.87", "k_s = 61.94");
     std::fs::write(caldir.join("calibrated-tensile.toml"), calibrated).unwrap();
     let jobs2 = dir.join("calibrated");
-    let out2 = Command::new(Path::new(ROOT).join("scripts/psa-study"))
-        .current_dir(ROOT)
-        .args(["--jobs"])
-        .arg(&jobs2)
-        .arg("--calibration")
-        .arg(&caldir)
-        .args(["--nodes", "2", "--binary", BIN])
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .output()
-        .expect("run scripts/psa-study");
+    let caldir_s = caldir.to_str().expect("utf-8");
+    let out2 = psa_study(&["--calibration", caldir_s, "--binary", BIN], &jobs2);
     assert!(out2.status.success(), "{}", text(&out2.stderr));
     let saos = std::fs::read_to_string(jobs2.join("ad1-saos.sbatch")).unwrap();
     assert!(saos.contains("micro.network.k_s=61.94") && saos.contains("micro.network.c_d=4"));
@@ -690,14 +802,13 @@ fn the_psa_production_jobs_render_for_every_case() {
     let ad2 = std::fs::read_to_string(jobs2.join("ad2-saos.sbatch")).unwrap();
     assert!(!ad2.contains("micro.network.k_s"), "only AD1 is calibrated");
     // An option psa-study does not know and render-job refuses stops it with exit 2.
-    let bad = Command::new(Path::new(ROOT).join("scripts/psa-study"))
-        .current_dir(ROOT)
-        .args(["--jobs"])
-        .arg(dir.join("bad"))
-        .args(["--nodes", "2", "--bogus", "1", "--no-check"])
-        .output()
-        .unwrap();
+    let bad = psa_study(&["--bogus", "1", "--binary", BIN], &dir.join("bad"));
     assert_eq!(bad.status.code(), Some(2), "{}", text(&bad.stderr));
+    assert!(
+        text(&bad.stderr).contains("'--bogus'"),
+        "{}",
+        text(&bad.stderr)
+    );
 }
 
 #[test]
@@ -719,7 +830,11 @@ fn srun_takes_the_rendered_mpi_plugin_and_lhmm_binary_overrides_the_program() {
         ),
         "{launcher:?}"
     );
-    assert!(text(&out.stdout).contains("(srun --mpi=pmix)"), "{}", describe(&out));
+    assert!(
+        text(&out.stdout).contains("(srun --mpi=pmix)"),
+        "{}",
+        describe(&out)
+    );
 
     // LHMM_BINARY in the job's environment (set at submission) names the program instead.
     std::fs::remove_file(fake.out.join("summary.json")).expect("summary");
@@ -743,7 +858,11 @@ fn a_missing_program_or_case_stops_the_job_before_the_run() {
     let gone = gone.to_str().expect("utf-8");
     let out = fake.run(&job, &[], &[JOB[0], ("LHMM_BINARY", gone)], 0, true);
     assert_eq!(out.status.code(), Some(4), "{}", describe(&out));
-    assert!(text(&out.stderr).contains("is not found"), "{}", describe(&out));
+    assert!(
+        text(&out.stderr).contains("is not found"),
+        "{}",
+        describe(&out)
+    );
     assert!(fake.log("launcher").is_empty() && fake.log("sbatch").is_empty());
     // From another submission directory the relative case path does not resolve.
     let out = fake.run(&job, &[], &[JOB[0], ("SLURM_SUBMIT_DIR", "/")], 0, true);
@@ -854,7 +973,10 @@ fn rendered_jobs_hold_no_path_of_the_rendering_machine() {
     );
     assert!(out.status.success(), "{}", text(&out.stderr));
     let script = text(&out.stdout);
-    assert!(script.contains("BINARY=\"/apps/lhmm/bin/lhmm-mpi\""), "{script}");
+    assert!(
+        script.contains("BINARY=\"/apps/lhmm/bin/lhmm-mpi\""),
+        "{script}"
+    );
     assert!(script.contains("OUT=\"/gpfs/scratch/run1\""), "{script}");
     assert!(
         text(&out.stderr).contains("--out is outside the submission directory"),
