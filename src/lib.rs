@@ -2,9 +2,11 @@
 //! (LHMM) for pressure-sensitive adhesives.
 //!
 //! Layout (the layers, from the bottom; docs/design.md, section 2):
-//! - [`error`], [`linalg`], [`units`], [`keys`]: the one error type and its exit codes,
-//!   small dense D x D algebra, the physical units of the model units (`[units]`) as plain
-//!   conversions, the case-key schema traits that `#[derive(Keys)]` implements;
+//! - [`error`], [`linalg`], [`units`], [`keys`], [`reference`](mod@reference): the one error
+//!   type and its exit codes, small dense D x D algebra, the physical units of the model
+//!   units (`[units]`) as plain conversions, the case-key schema traits that
+//!   `#[derive(Keys)]` implements, the analytic reference solutions the validations compare
+//!   against (channel series, Waters–King);
 //! - [`geometry`]: vectors, matrices and the deforming periodic cell;
 //! - [`state`]: the saved state of a micro simulation (checkpoint arrays);
 //! - [`sdpd`]: kernels, neighbour search, pair forces, integrator — shared by both scales;
@@ -37,6 +39,7 @@ pub mod keys;
 pub mod linalg;
 pub mod micro;
 pub mod parallel;
+pub mod reference;
 pub mod scene;
 pub mod sdpd;
 pub mod state;

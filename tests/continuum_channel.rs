@@ -4,9 +4,9 @@
 //! maximum velocity and decrease with resolution. In 3D (periodic along x and z) one
 //! resolution is checked against the same series and the wall shear force.
 
-use lhmm::continuum::analytic::{couette_startup, poiseuille_max, poiseuille_startup};
 use lhmm::continuum::channel::{run, ChannelParams, ChannelRun};
 use lhmm::continuum::comm::Comm;
+use lhmm::reference::newtonian::{couette_startup, poiseuille_max, poiseuille_startup};
 
 const H: f64 = 1.0;
 const ETA: f64 = 1.0;

@@ -14,7 +14,7 @@
 
 mod common;
 
-use lhmm::continuum::waters_king::{centreline_peak, OldroydBPoiseuille};
+use lhmm::reference::waters_king::{centreline_peak, OldroydBPoiseuille};
 use std::path::{Path, PathBuf};
 
 /// Solvent and polymer viscosities (beta = 8/9 polymer), gap 1, rho 1, body force 0.8:
@@ -124,7 +124,8 @@ fn oldroyd_b_micro_models_follow_waters_king_at_two_elasticity_numbers() {
             .iter()
             .map(|r| {
                 let nu = 1.0;
-                (r[3] - lhmm::continuum::analytic::poiseuille_startup(r[1], r[0], 1.0, G, nu)).abs()
+                (r[3] - lhmm::reference::newtonian::poiseuille_startup(r[1], r[0], 1.0, G, nu))
+                    .abs()
             })
             .fold(0.0, f64::max);
         assert!(newtonian_gap > 0.1 * U_S, "{newtonian_gap}");
@@ -155,7 +156,7 @@ fn hookean_dumbbells_agree_with_oldroyd_b_within_their_noise() {
     let sigma = rms(&|k| a[k][2] - b[k][2]) / 2f64.sqrt();
     let off = rms(&|k| 0.5 * (a[k][2] + b[k][2]) - ob[k][2]);
     let elastic = rms(&|k| {
-        ob[k][2] - lhmm::continuum::analytic::poiseuille_startup(ob[k][1], ob[k][0], 1.0, G, 1.0)
+        ob[k][2] - lhmm::reference::newtonian::poiseuille_startup(ob[k][1], ob[k][0], 1.0, G, 1.0)
     });
     eprintln!(
         "dumbbells vs Oldroyd-B: rms offset {off:.3e}, noise of one run {sigma:.3e}, \

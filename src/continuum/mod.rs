@@ -8,16 +8,15 @@
 //! - [`system`]: the macroscale SDPD system with walls, distributed in slabs ([`decomp`]) over
 //!   the macro ranks through [`comm::MacroComm`], with a pair search ([`grid`]) whose order
 //!   does not depend on the decomposition (bit-identical results on any number of ranks);
-//! - [`channel`]: the start-up Couette/Poiseuille validation, [`analytic`] its series;
+//! - [`channel`]: the start-up Couette/Poiseuille validation (its series are in
+//!   [`crate::reference`]);
 //! - [`remedy`]: the tensile-instability remedies (artificial stress, particle shifting) and
 //!   the clumping guard;
 //! - [`tensile`]: the tensile film between a fixed and a pulled wall (scene `tensile`);
-//! - [`waters_king`]: start-up Poiseuille of an Oldroyd-B fluid in closed form (Waters & King).
 //!
 //! Conventions (DESIGN §8): r_ij = r_i - r_j, v_ij = v_i - v_j, F_ij = -W'(r_ij)/r_ij >= 0,
 //! so grad_i W_ij = -F_ij r_ij. Pair lists are half lists (each pair once).
 
-pub mod analytic;
 pub mod channel;
 pub mod comm;
 pub mod compare;
@@ -30,4 +29,3 @@ pub mod remedy;
 pub mod remedy_ops;
 pub mod system;
 pub mod tensile;
-pub mod waters_king;

@@ -4,15 +4,15 @@
 //! deviation from the series per sample time, relative to the largest velocity.
 
 use super::coupled;
-use crate::continuum::analytic::{couette_startup, poiseuille_startup};
 use crate::continuum::channel::{
     build, fluid_count, profile, run as run_channel, ChannelParams, Profile,
 };
-use crate::continuum::waters_king::{oldroyd_b_poiseuille_startup, OldroydBPoiseuille};
 use crate::io::case::{ModelKind, SpringKind};
 use crate::io::output::Csv;
 use crate::io::Case;
 use crate::parallel::World;
+use crate::reference::newtonian::{couette_startup, poiseuille_startup};
+use crate::reference::waters_king::{oldroyd_b_poiseuille_startup, OldroydBPoiseuille};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;

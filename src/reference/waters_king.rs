@@ -97,14 +97,14 @@
 //! path and up to ~1e-11 u_max on the second-order one near its threshold (measured 9e-12 at
 //! E = 0.1, 4e-13 at E = 1, beta = 1/9).
 //!
-//! Special cases: lambda = 0 is the Newtonian series of [`super::analytic`] with nu_0
+//! Special cases: lambda = 0 is the Newtonian series of [`super::newtonian`] with nu_0
 //! (tau = eta_p u_y); eta_s = 0 (upper-convected Maxwell, beta = 0: no upper band, shear-wave
 //! fronts) has no closed-form limit and runs to the cap (measured ~1e-11 u_max; ahead of the
 //! fronts, which leave the walls at sqrt(nu_0/lambda), the fluid is exactly at u = g t). The
 //! closed forms hold on 0 <= y <= H only (outside the walls the result is not the periodic
 //! extension of the series).
 
-use super::analytic::poiseuille_startup;
+use super::newtonian::poiseuille_startup;
 use std::f64::consts::PI;
 
 /// Hard cap on the odd modes summed.
