@@ -11,7 +11,7 @@
 //! - [`channel`]: the start-up Couette/Poiseuille validation (its series are in
 //!   [`crate::reference`]);
 //! - [`remedy`]: the tensile-instability remedies (artificial stress, particle shifting) and
-//!   the clumping guard;
+//!   the clumping guard, one file each;
 //! - [`tensile`]: the tensile film between a fixed and a pulled wall (scene `tensile`);
 //!
 //! Conventions (DESIGN §8): r_ij = r_i - r_j, v_ij = v_i - v_j, F_ij = -W'(r_ij)/r_ij >= 0,
@@ -26,6 +26,5 @@ pub mod density;
 pub mod gradient;
 pub mod grid;
 pub mod remedy;
-pub mod remedy_ops;
 pub mod system;
 pub mod tensile;

@@ -44,12 +44,12 @@
 //! with the half-step velocity): v += dt/2 a, d += dt/2 dd/dt, x += dt v; forces and rates at
 //! the new positions; v += dt/2 a, d += dt/2 dd/dt. Walls are translated by dt v_wall.
 //!
-//! Tensile-instability remedy. [`ContinuumSystem::remedy`] (default none) adds the
-//! artificial-stress pair force of [`super::remedy`] to every non-wall–wall pair, from
+//! Tensile-instability remedy. [`ContinuumSystem::artificial_stress`] (default none) adds the
+//! pair force of [`super::remedy::artificial_stress`] to every non-wall–wall pair, from
 //! per-particle tensors R_i computed at each evaluation from the particle's own density,
 //! pressure and polymer stress (so ghosts compute their own); a wall particle mirrors the
 //! fluid particle's R_i like p/d^2. Particle shifting, the other remedy, acts between steps
-//! ([`super::remedy::Shifting`]).
+//! ([`super::remedy::shifting`]), from outside the system.
 //!
 //! Polymer-stress step limit. The polymer-stress part of the pair force is also summed per
 //! particle ([`ContinuumSystem::polymer_force`]), giving [`StepLimits::polymer`]
@@ -71,7 +71,7 @@ use super::comm::Comm;
 use super::decomp::{Record, Slabs};
 use super::gradient::{apply_correction, GradientOptions, GradientStats};
 use super::grid::{PairGrid, SKIP_TOGETHER, WANTED};
-use super::remedy::Remedy;
+use super::remedy::ArtificialStress;
 use crate::geometry::{Matrix, Vector};
 use crate::sdpd::eos::Tait;
 use crate::sdpd::kernel::{AnyKernel, Kernel};
@@ -229,8 +229,8 @@ pub struct ContinuumSystem<const D: usize> {
     pub beta_max: f64,
     /// Time [time].
     pub time: f64,
-    /// Tensile-instability remedy (see [`super::remedy`]; default none).
-    pub remedy: Remedy,
+    /// Monaghan's artificial stress, the remedy the evaluation applies (default none).
+    pub artificial_stress: Option<ArtificialStress>,
     /// Polymer-stress part of `force` at the last evaluation [force] (for the step limit).
     pub polymer_force: Vec<Vector<D>>,
     /// Viscosity of a polymer stress that is itself Newtonian, pi = eta_p (L + L^T), added to
@@ -311,7 +311,7 @@ impl<const D: usize> ContinuumSystem<D> {
             d0: setup.d0,
             beta_max: 4.0,
             time: 0.0,
-            remedy: Remedy::None,
+            artificial_stress: None,
             polymer_force: Vec::new(),
             polymer_viscosity: 0.0,
             friction: Friction::new(D, setup.material.eta, setup.material.zeta),
@@ -820,14 +820,17 @@ impl<const D: usize> ContinuumSystem<D> {
             self.p_d2.push(self.pressure[i] / d2);
             self.pi_d2.push(self.polymer_stress[i] / d2);
         }
-        // Tensile-instability remedy (remedy.rs): per-particle artificial stresses R_i from
-        // each particle's own density, pressure and polymer stress.
-        self.remedy.particle_terms(
-            &self.density,
-            &self.pressure,
-            &self.polymer_stress,
-            &mut self.remedy_r,
-        );
+        // Artificial stress: per-particle tensors R_i from each particle's own density,
+        // pressure and polymer stress.
+        match &self.artificial_stress {
+            Some(a) => a.particle_terms(
+                &self.density,
+                &self.pressure,
+                &self.polymer_stress,
+                &mut self.remedy_r,
+            ),
+            None => self.remedy_r.clear(),
+        }
         for i in 0..n {
             self.force[i] = match self.wall[i] {
                 None => self.body * self.mass[i],
@@ -871,12 +874,13 @@ impl<const D: usize> ContinuumSystem<D> {
             let fs = (self.pi_d2[i] + pij) * rij * (-f);
             let w = f / (self.density[i] * self.density[j]);
             let fv = (vij * a + e * (b * e.dot(&vij))) * (-w);
-            // Tensile-instability remedy (remedy.rs): artificial-stress pair force, zero for
-            // `Remedy::None`; a wall particle takes the fluid particle's R_i (mirror).
+            // Artificial-stress pair force; a wall particle takes the fluid particle's R_i
+            // (mirror).
             let rj = if self.wall[j].is_some() { i } else { j };
-            let fa = self
-                .remedy
-                .pair_force(&self.remedy_r, i, rj, &self.kernel, r, f, &rij);
+            let fa = match &self.artificial_stress {
+                Some(a) => a.pair_force(&self.remedy_r, i, rj, &self.kernel, r, f, &rij),
+                None => Vector::<D>::zeros(),
+            };
             let total = fp + fs + fv + fa;
             self.force[i] += total;
             self.force[j] -= total;

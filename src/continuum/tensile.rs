@@ -58,8 +58,7 @@
 use super::comm::Comm;
 use super::decomp::Record;
 use super::gradient::GradientOptions;
-use super::remedy::{ArtificialStress, Remedy, Shifting};
-use super::remedy_ops::{ClumpGuard, ClumpStats};
+use super::remedy::{ArtificialStress, ClumpGuard, ClumpStats, Shifting};
 use super::system::{ContinuumSystem, Material, Particles, Setup, Wall};
 use crate::geometry::Vector;
 use crate::sdpd::eos::Tait;
@@ -233,6 +232,8 @@ pub struct Film<const D: usize> {
     /// Particles where the corrected gradient fell back to the plain one at the last update.
     pub gradient_fallbacks: usize,
     guard: ClumpGuard,
+    /// Particle shifting after every step, when it is the remedy.
+    shifting: Option<Shifting>,
     slice: [usize; 2],
 }
 
@@ -422,13 +423,11 @@ pub fn build<const D: usize>(p: &TensileParams, comm: Comm) -> Result<Film<D>> {
         body: Vector::<D>::zeros(),
     };
     let mut system = ContinuumSystem::new(particles, setup, comm)?;
-    system.remedy = match p.remedy {
-        RemedyChoice::None => Remedy::None,
-        RemedyChoice::ArtificialStress => {
-            Remedy::ArtificialStress(ArtificialStress::new(p.epsilon, p.exponent, &kernel, dx))
-        }
-        RemedyChoice::Shifting => Remedy::Shifting(Shifting::new(p.shift_coefficient, &kernel, dx)),
-    };
+    if p.remedy == RemedyChoice::ArtificialStress {
+        system.artificial_stress = Some(ArtificialStress::new(p.epsilon, p.exponent, &kernel, dx));
+    }
+    let shifting = (p.remedy == RemedyChoice::Shifting)
+        .then(|| Shifting::new(p.shift_coefficient, &kernel, dx));
     system.polymer_viscosity = p.eta_p;
     system.evaluate()?;
     let slice = if ny % 2 == 0 {
@@ -451,6 +450,7 @@ pub fn build<const D: usize>(p: &TensileParams, comm: Comm) -> Result<Film<D>> {
             density_min: p.density_range[0],
             density_max: p.density_range[1],
         },
+        shifting,
         slice,
     })
 }
@@ -866,7 +866,7 @@ pub fn run_film_from<const D: usize>(
             if film.system.time >= source.next_update(film) {
                 source.update(film)?;
             }
-            if let Remedy::Shifting(sh) = film.system.remedy {
+            if let Some(sh) = film.shifting {
                 sh.apply(&mut film.system, dt);
             }
             pr.max_fallbacks = pr.max_fallbacks.max(film.gradient_fallbacks);

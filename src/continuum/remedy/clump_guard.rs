@@ -1,88 +1,16 @@
-//! The remedy steps that act on a whole [`ContinuumSystem`], above it: particle shifting
-//! ([`Shifting::apply`]) and the clumping guard ([`ClumpGuard`]). The remedies themselves,
-//! which the system holds, and their documentation are in [`super::remedy`].
+//! The clumping guard: [`ClumpGuard::check`] runs after each step: the smallest distance of
+//! a pair with a fluid particle must stay above `min_distance` x dx (default 0.3: a lattice
+//! under a uniform stretch lambda has its closest pairs at dx/lambda, 0.33 dx at lambda = 3)
+//! and every fluid density within [density_min, density_max] x d0 (default [0.5, 2]: the
+//! validation runs stay within 1%). Otherwise the run stops with an
+//! [`crate::Error::numerics`] that says what, where (particle position), when (time, strain)
+//! and what to change.
 
-use super::remedy::{powi, Shifting};
-use super::system::ContinuumSystem;
-use crate::geometry::{Matrix, Vector};
-use crate::sdpd::kernel::Kernel;
+use crate::continuum::system::ContinuumSystem;
+use crate::geometry::Vector;
 use crate::{Error, Result};
 
-impl Shifting {
-    /// Shift the fluid particles of `s` after a step of `dt`; returns the largest shift in
-    /// units of dx.
-    // Negated comparisons on purpose: a NaN eigenvalue means "do not shift".
-    #[allow(clippy::neg_cmp_op_on_partial_ord)]
-    pub fn apply<const D: usize>(&self, s: &mut ContinuumSystem<D>, dt: f64) -> f64 {
-        // The ghosts' velocities and densities are of the half step until refreshed.
-        s.refresh_ghosts();
-        let n = s.pos.len();
-        let h = s.kernel().support();
-        let volume: Vec<f64> = s.density.iter().map(|d| 1.0 / d).collect();
-        let mut grad_c = vec![Vector::<D>::zeros(); n];
-        let mut moment = vec![Matrix::<D>::zeros(); n];
-        let mut outward = vec![Vector::<D>::zeros(); n];
-        let mut gv = vec![Matrix::<D>::zeros(); n];
-        {
-            let (pairs, kf) = s.pairs();
-            let kw = s.pair_kernel_w();
-            for k in 0..pairs.len() {
-                let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
-                let f = kf[k];
-                let rij = pairs.rij[k];
-                let phi = kw[k] / self.w_ref;
-                let c = (1.0 + self.anticlump * powi(phi, self.exponent)) * f;
-                // grad_i W_ij = -F r_ij; grad_j W_ji = +F r_ij.
-                grad_c[i] -= rij * (c * volume[j]);
-                grad_c[j] += rij * (c * volume[i]);
-                let m = rij * rij.transpose() * f;
-                moment[i] += m * volume[j];
-                moment[j] += m * volume[i];
-                outward[i] += rij * (f * volume[j]);
-                outward[j] -= rij * (f * volume[i]);
-                let g = (s.vel[i] - s.vel[j]) * rij.transpose() * f;
-                gv[i] += g * volume[j];
-                gv[j] += g * volume[i];
-            }
-        }
-        let fluid: Vec<usize> = s.owned_fluid().collect();
-        let umax = s
-            .comm()
-            .max1(fluid.iter().map(|&i| s.vel[i].norm()).fold(0.0, f64::max));
-        let diff = self.coefficient * h * umax * dt;
-        let cap = self.max_shift * self.dx;
-        let mut largest: f64 = 0.0;
-        for i in fluid {
-            let ev = crate::linalg::symmetric_eigenvalues(&moment[i]);
-            let lambda = ev.iter().copied().fold(f64::INFINITY, f64::min);
-            if !(lambda >= 0.25) {
-                continue;
-            }
-            let mut dr = grad_c[i] * (-diff);
-            if lambda < self.surface_lambda {
-                let norm = outward[i].norm();
-                if norm > 0.0 {
-                    let nrm = outward[i] / norm;
-                    dr -= nrm * nrm.dot(&dr);
-                }
-            }
-            let len = dr.norm();
-            if len > cap {
-                dr *= cap / len;
-            }
-            largest = largest.max(dr.norm());
-            let l = match moment[i].try_inverse() {
-                Some(b) => gv[i] * b,
-                None => gv[i],
-            };
-            s.vel[i] += l * dr;
-            s.pos[i] += dr;
-        }
-        s.comm().max1(largest) / self.dx
-    }
-}
-
-/// Thresholds of the clumping guard (see the module documentation).
+/// Thresholds of the clumping guard.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClumpGuard {
     /// Initial particle spacing dx [length].
