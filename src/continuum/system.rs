@@ -595,24 +595,33 @@ impl<const D: usize> ContinuumSystem<D> {
         }))
     }
 
-    /// Step until `time` is reached exactly, each step `safety` times the smallest limit (the
-    /// last one shortened to land on `time`, a sliver within 1e-9 of a step absorbed).
-    /// Returns the steps taken.
+    /// One step towards `stop`, the one rule for reaching a target time: `safety` times the
+    /// smallest limit, except that the last two steps before `stop` split what remains
+    /// evenly (no sliver step at the end) and the time lands exactly on `stop` once within
+    /// rounding of it. Returns the step taken.
+    pub fn step_toward(&mut self, stop: f64, safety: f64) -> Result<f64> {
+        let remaining = stop - self.time;
+        let dt = safety * self.limits().min().0;
+        let dt = if remaining <= dt {
+            remaining
+        } else if remaining < 2.0 * dt {
+            0.5 * remaining
+        } else {
+            dt
+        };
+        self.step(dt)?;
+        if (stop - self.time).abs() <= 1e-12 * stop.max(1.0) {
+            self.time = stop;
+        }
+        Ok(dt)
+    }
+
+    /// Step until `time` is reached exactly ([`Self::step_toward`]). Returns the steps taken.
     pub fn advance_to(&mut self, time: f64, safety: f64) -> Result<u64> {
         let mut steps = 0;
         while self.time < time {
-            let dt = (safety * self.limits().min().0).min(time - self.time);
-            let remaining = time - self.time;
-            let dt = if remaining - dt < 1e-9 * dt {
-                remaining
-            } else {
-                dt
-            };
-            self.step(dt)?;
+            self.step_toward(time, safety)?;
             steps += 1;
-            if (time - self.time).abs() < 1e-12 * time.abs().max(1.0) {
-                self.time = time;
-            }
         }
         Ok(steps)
     }

@@ -837,29 +837,17 @@ pub fn run_film_from<const D: usize>(
             } else {
                 t
             };
-            let remaining = stop - film.system.time;
-            let dt = p.safety * film.system.limits().min().0;
-            // End exactly on the target without a sliver step.
-            let dt = if remaining <= dt {
-                remaining
-            } else if remaining < 2.0 * dt {
-                0.5 * remaining
-            } else {
-                dt
-            };
-            if let Err(e) = film.system.step(dt) {
-                return Err(match e {
-                    Error::Numerics(m) => Error::numerics(format!(
+            let dt = match film.system.step_toward(stop, p.safety) {
+                Ok(dt) => dt,
+                Err(Error::Numerics(m)) => {
+                    return Err(Error::numerics(format!(
                         "{m} (tensile strain {:.4}). {}",
                         film.strain(),
                         film.advice()
-                    )),
-                    e => e,
-                });
-            }
-            if (stop - film.system.time).abs() <= 1e-12 * stop.max(1.0) {
-                film.system.time = stop;
-            }
+                    )))
+                }
+                Err(e) => return Err(e),
+            };
             pr.steps += 1;
             pr.dt_range = [pr.dt_range[0].min(dt), pr.dt_range[1].max(dt)];
             pr.stress_integral += dt * film.stress();
