@@ -15,7 +15,9 @@
 //!   clumps and the run stops with the guard's message, which names the remedy key.
 
 use lhmm::continuum::comm::Comm;
-use lhmm::continuum::tensile::{run, RemedyChoice, Sample, TensileParams, TensileRun};
+use lhmm::continuum::tensile::{build, RemedyChoice, Sample, TensileParams};
+use lhmm::coupling::source::NewtonianPolymer;
+use lhmm::scene::film::{run_film, TensileRun};
 use lhmm::Error;
 use std::time::Instant;
 
@@ -37,14 +39,15 @@ fn params(remedy: RemedyChoice, final_strain: f64) -> TensileParams {
     }
 }
 
+/// The film of `p` built on one rank and run with its constant polymer viscosity.
+fn run(p: &TensileParams) -> lhmm::Result<TensileRun> {
+    let mut film = build::<2>(p, Comm::single())?;
+    run_film(&mut film, &mut (), &mut NewtonianPolymer::default(), None)
+}
+
 fn shifting_run() -> TensileRun {
     let t = Instant::now();
-    let r = run::<2>(
-        &params(RemedyChoice::Shifting, 2.0),
-        Comm::single(),
-        &mut (),
-    )
-    .expect("run to strain 2");
+    let r = run(&params(RemedyChoice::Shifting, 2.0)).expect("run to strain 2");
     eprintln!(
         "shifting, strain 2: {} steps, {:.1} s, closest pair {:.3} dx, density {:?}",
         r.steps,
@@ -126,7 +129,7 @@ fn newtonian_film_conserves_area_necks_and_carries_the_planar_extension_stress()
 
 fn clumping_message(remedy: RemedyChoice) -> String {
     let t = Instant::now();
-    match run::<2>(&params(remedy, 2.0), Comm::single(), &mut ()) {
+    match run(&params(remedy, 2.0)) {
         Err(Error::Numerics(m)) => {
             eprintln!(
                 "{remedy:?}: stopped after {:.1} s: {m}",
@@ -168,12 +171,7 @@ fn artificial_stress_keeps_the_guard_quiet_but_not_the_film_whole() {
     // along the pull and the film clumps by strain ~0.3-0.4.) Measured and printed; only the
     // guard is asserted.
     let t = Instant::now();
-    let r = run::<2>(
-        &params(RemedyChoice::ArtificialStress, 2.0),
-        Comm::single(),
-        &mut (),
-    )
-    .expect("no clumping");
+    let r = run(&params(RemedyChoice::ArtificialStress, 2.0)).expect("no clumping");
     let (neck, _) = worst(
         &r.samples,
         |s| s.strain <= 1.0 + 1e-9,
@@ -203,13 +201,13 @@ fn artificial_stress_keeps_the_guard_quiet_but_not_the_film_whole() {
 #[test]
 fn the_stress_gradient_and_viscous_limits_include_the_polymer_stress() {
     let p = params(RemedyChoice::Shifting, 0.1);
-    let mut film = lhmm::continuum::tensile::build::<2>(&p, Comm::single()).unwrap();
+    let mut film = build::<2>(&p, Comm::single()).unwrap();
     let before = film.system.limits();
     assert!(before.polymer.is_infinite(), "no polymer stress at rest");
     // eta + eta_p in the viscous limit: 0.03125 h^2 rho0/(eta + eta_p).
     let h = 3.0 * p.width / p.nx as f64;
     assert!((before.viscous - 0.03125 * h * h * p.rho0 / (p.eta + p.eta_p)).abs() < 1e-15);
-    lhmm::continuum::tensile::run_film(&mut film, &mut ()).unwrap();
+    run_film(&mut film, &mut (), &mut NewtonianPolymer::default(), None).unwrap();
     let after = film.system.limits();
     assert!(
         after.polymer.is_finite() && after.polymer > 0.0,
@@ -232,7 +230,7 @@ fn a_film_whose_viscosity_is_all_pair_friction_carries_two_thirds_of_the_newtoni
         sample_strain: 0.05,
         ..params(RemedyChoice::Shifting, 1.0)
     };
-    let r = run::<2>(&p, Comm::single(), &mut ()).expect("run to strain 1");
+    let r = run(&p).expect("run to strain 1");
     let window = |s: &Sample| s.strain >= 0.1 - 1e-9;
     let ratios: Vec<f64> = r
         .samples

@@ -1,7 +1,8 @@
 //! The `tensile` scene's physics: a film of width d0 and gauge length L0 clamped between two
 //! walls, the top wall pulled at constant speed V along +y (axis 1), free surfaces on the
-//! sides (no periodic axis), run with [`ContinuumSystem`] and sampled as a stress–strain
-//! curve. Wiring to cases/TOML lives in `scene::tensile`: this takes a plain parameter struct.
+//! sides (no periodic axis), built here ([`build`], the one entry point) and measured
+//! ([`Film::measure`]). Running it (the driver, its targets and outputs) and the wiring to
+//! cases/TOML live in `scene::film` and `scene::tensile`: this takes a plain parameter struct.
 //!
 //! # Geometry
 //!
@@ -49,15 +50,15 @@
 //! With eta_p > 0 every fluid particle carries pi_i = eta_p (L_i + L_i^T), L_i the corrected
 //! (Bonet–Lok) velocity gradient of [`super::gradient`] over all pairs (wall particles at
 //! their wall's velocity), recomputed after every step from the pair list and velocities at
-//! its end (so the force of a step uses the stress of the step before: a one-step lag, first
-//! order in dt like the coupling's stress hold). The total deviatoric stress is then
+//! its end by the driver's constant-viscosity source (`coupling::source::NewtonianPolymer`;
+//! so the force of a step uses the stress of the step before: a one-step lag, first order in
+//! dt like the coupling's stress hold). The total deviatoric stress is then
 //! 2 (eta + eta_p) D, i.e. 4 (eta + eta_p) times the stretch rate in planar extension. The
 //! step limits include eta_p in the viscous limit ([`ContinuumSystem::polymer_viscosity`])
 //! and the polymer-stress-gradient limit ([`super::system::StepLimits::polymer`]).
 
 use super::comm::Comm;
 use super::decomp::Record;
-use super::gradient::GradientOptions;
 use super::remedy::{ArtificialStress, ClumpGuard, ClumpStats, Shifting};
 use super::system::{ContinuumSystem, Material, Particles, Setup, Wall};
 use crate::geometry::Vector;
@@ -65,7 +66,6 @@ use crate::sdpd::eos::Tait;
 use crate::sdpd::kernel::KernelKind;
 use crate::sdpd::kernel::{AnyKernel, Kernel};
 use crate::{Error, Result};
-use std::time::Instant;
 
 /// Which tensile-instability remedy the film uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -192,7 +192,7 @@ pub struct Sample {
     #[serde(default)]
     pub polymer_stress_rms: f64,
     /// RMS over the film of its noise e, from that interval's micro average to the one
-    /// before (see `scene::coupled::NoiseTally`), before any time filter (0: deterministic
+    /// before (see `coupling::source::NoiseTally`), before any time filter (0: deterministic
     /// or no micro model) [pressure].
     #[serde(default)]
     pub polymer_noise_rms: f64,
@@ -229,98 +229,11 @@ pub struct Film<const D: usize> {
     pub n_fluid: usize,
     /// Global ids of the fluid particles of each material row, bottom to top.
     pub rows: Vec<Vec<u32>>,
-    /// Particles where the corrected gradient fell back to the plain one at the last update.
-    pub gradient_fallbacks: usize,
     guard: ClumpGuard,
     /// Particle shifting after every step, when it is the remedy.
     shifting: Option<Shifting>,
     slice: [usize; 2],
 }
-
-/// Result of a tensile run.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct TensileRun {
-    /// Every sample, strain 0 first.
-    pub samples: Vec<Sample>,
-    /// Steps taken.
-    pub steps: u64,
-    /// Fluid and wall particles.
-    pub particles: [usize; 2],
-    /// Smallest and largest step [time].
-    pub dt_range: [f64; 2],
-    /// Most gradient fallbacks at one update.
-    pub max_gradient_fallbacks: usize,
-    /// Closest pair over the run, in units of dx.
-    pub min_pair_distance: f64,
-    /// Fluid density range over the run, in units of d0.
-    pub density_range: [f64; 2],
-    /// Strain from which the neck was under-resolved ([`NECK_PARTICLES`]), if it was.
-    pub resolution_limited_from: Option<f64>,
-    /// Wall-clock seconds of the stepping loop on this rank: the steps with the polymer
-    /// stress update, the shifting and the clumping guard, but not the set-up, the samples
-    /// or the snapshots [s].
-    pub stepping_seconds: f64,
-}
-
-/// What the caller sees during a run.
-pub trait Observer<const D: usize> {
-    /// A sample was taken (every `sample_strain`, and at the end).
-    fn sample(&mut self, _film: &Film<D>, _s: &Sample) -> Result<()> {
-        Ok(())
-    }
-    /// The run reached snapshot strain number `index`.
-    fn snapshot(&mut self, _film: &Film<D>, _s: &Sample, _index: usize) -> Result<()> {
-        Ok(())
-    }
-    /// A step ended (`last`: the run's last step and sample are done): the place for
-    /// checkpoints, with the loop's `progress` and the polymer `source` (whose micro
-    /// simulations a checkpoint holds). An error stops the run ([`Error::Interrupted`] for a
-    /// requested stop). Collective over the macro ranks.
-    fn after_step(
-        &mut self,
-        _film: &Film<D>,
-        _progress: &Progress,
-        _source: &mut dyn PolymerSource<D>,
-        _last: bool,
-    ) -> Result<()> {
-        Ok(())
-    }
-}
-
-/// The progress of [`run_film_from`]'s loop: with the particles, everything a restart needs
-/// to continue bit for bit.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Progress {
-    /// Steps taken.
-    pub steps: u64,
-    /// Smallest and largest step so far [time].
-    pub dt_range: [f64; 2],
-    /// Every sample so far, strain 0 first.
-    pub samples: Vec<Sample>,
-    /// Most gradient fallbacks at one update.
-    pub max_fallbacks: usize,
-    /// The film's gradient fallbacks at the last update.
-    pub gradient_fallbacks: usize,
-    /// Strain from which the neck was under-resolved.
-    pub resolution_limited_from: Option<f64>,
-    /// Closest pair so far, in units of dx.
-    pub min_pair: f64,
-    /// Fluid density range so far, in units of d0.
-    pub density_range: [f64; 2],
-    /// The clumping statistics of the last step.
-    pub clump: ClumpStats,
-    /// Targets (samples, snapshots) up to this time are done.
-    pub done_until: Option<f64>,
-    /// Wall-clock seconds of the stepping loop on this rank (over all restarts) [s].
-    pub stepping_seconds: f64,
-    /// Integral of the tensile stress over time since the last sample [pressure time].
-    pub stress_integral: f64,
-    /// Time of the last sample.
-    pub last_sample_time: Option<f64>,
-}
-
-/// An observer that ignores everything.
-impl<const D: usize> Observer<D> for () {}
 
 /// Lattice spacing, rows and wall layers of `p` (checked).
 fn lattice(p: &TensileParams) -> Result<(f64, f64, usize, usize, f64)> {
@@ -443,7 +356,6 @@ pub fn build<const D: usize>(p: &TensileParams, comm: Comm) -> Result<Film<D>> {
         wall_layers: nw,
         n_fluid,
         rows,
-        gradient_fallbacks: 0,
         guard: ClumpGuard {
             dx,
             min_distance: p.min_distance,
@@ -552,24 +464,6 @@ impl<const D: usize> Film<D> {
         }
     }
 
-    /// Recompute pi_i = eta_p (L_i + L_i^T) of the owned fluid particles from the corrected
-    /// velocity gradient (no-op for eta_p = 0). Collective.
-    pub fn update_polymer_stress(&mut self) {
-        let eta_p = self.params.eta_p;
-        if eta_p == 0.0 {
-            return;
-        }
-        let (grad, stats) = self.system.velocity_gradients(&GradientOptions::default());
-        self.gradient_fallbacks = stats.fallbacks;
-        let s = &mut self.system;
-        for i in 0..s.n_owned() {
-            if !s.is_wall(i) {
-                let l = grad[i];
-                s.polymer_stress[i] = (l + l.transpose()) * eta_p;
-            }
-        }
-    }
-
     /// What a user can change when the film clumps or a step fails.
     fn advice(&self) -> String {
         let p = &self.params;
@@ -607,52 +501,24 @@ impl<const D: usize> Film<D> {
     pub fn check(&self) -> Result<ClumpStats> {
         self.guard.check(&self.system, &self.when(), &self.advice())
     }
-}
 
-/// Where the film's polymer stress comes from: the constant polymer viscosity
-/// ([`NewtonianPolymer`], updated after every step) or micro simulations through the coupling
-/// (updated at the start of every coupling interval, in the scene layer).
-pub trait PolymerSource<const D: usize> {
-    /// The next time at which [`Self::update`] must run (steps end exactly there).
-    fn next_update(&self, film: &Film<D>) -> f64;
-    /// Set the polymer stress of the owned fluid particles for what follows. Collective.
-    fn update(&mut self, film: &mut Film<D>) -> Result<()>;
-    /// This source's part of a checkpoint at macro step `step`: its micro simulations (the
-    /// workers told to write theirs) and its own progress as JSON. Default: nothing.
-    fn checkpoint(&mut self, _step: u64) -> Result<(crate::state::MicroStates, String)> {
-        Ok((Vec::new(), String::new()))
+    /// Particle shifting after a step of `dt`, when it is the remedy. Collective.
+    pub fn shift(&mut self, dt: f64) {
+        if let Some(sh) = self.shifting {
+            sh.apply(&mut self.system, dt);
+        }
     }
-    /// Continue from the progress `state` saved by [`Self::checkpoint`] (the micro
-    /// simulations themselves are restored where they live).
-    fn resume(&mut self, _state: &str) -> Result<()> {
-        Ok(())
-    }
-    /// Whether a rank holding micro simulations was asked to stop (SIGTERM/SIGUSR1).
-    fn stop_requested(&self) -> bool {
-        false
-    }
-    /// Mean broken-bond fraction of the micro simulations at the last update (0 without).
-    fn broken_fraction(&self) -> f64 {
-        0.0
-    }
-    /// RMS over the film of the polymer stress and of its interval-to-interval noise at the
-    /// last update (zeros without micro simulations).
-    fn noise(&self) -> [f64; 2] {
-        [0.0; 2]
-    }
-}
 
-/// pi = eta_p (L + L^T) from the corrected velocity gradient after every step.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct NewtonianPolymer;
-
-impl<const D: usize> PolymerSource<D> for NewtonianPolymer {
-    fn next_update(&self, film: &Film<D>) -> f64 {
-        film.system.time
-    }
-    fn update(&mut self, film: &mut Film<D>) -> Result<()> {
-        film.update_polymer_stress();
-        Ok(())
+    /// A failed step's numerical error with the strain and what to change.
+    pub fn explain(&self, e: Error) -> Error {
+        match e {
+            Error::Numerics(m) => Error::numerics(format!(
+                "{m} (tensile strain {:.4}). {}",
+                self.strain(),
+                self.advice()
+            )),
+            e => e,
+        }
     }
 }
 
@@ -701,235 +567,3 @@ pub fn fluid_count<const D: usize>(p: &TensileParams) -> Result<usize> {
     let (_, _, ny, nx, _) = lattice(p)?;
     Ok(nx.pow(D as u32 - 1) * ny)
 }
-
-/// Build and run the film to `final_strain`, sampling every `sample_strain` (steps end
-/// exactly on sample and snapshot strains) and stopping with a numerical error on clumping.
-pub fn run<const D: usize>(
-    p: &TensileParams,
-    comm: Comm,
-    observer: &mut dyn Observer<D>,
-) -> Result<TensileRun> {
-    let mut film = build::<D>(p, comm)?;
-    run_film(&mut film, observer)
-}
-
-/// Run a built film with the constant polymer viscosity (see [`run`]).
-pub fn run_film<const D: usize>(
-    film: &mut Film<D>,
-    observer: &mut dyn Observer<D>,
-) -> Result<TensileRun> {
-    run_film_with(film, observer, &mut NewtonianPolymer)
-}
-
-/// Run a built film with the polymer stress of `source` (see [`run`]).
-pub fn run_film_with<const D: usize>(
-    film: &mut Film<D>,
-    observer: &mut dyn Observer<D>,
-    source: &mut dyn PolymerSource<D>,
-) -> Result<TensileRun> {
-    run_film_from(film, observer, source, None)
-}
-
-/// [`run_film_with`], or its continuation from `resume` (the film and the source restored
-/// from the same checkpoint).
-pub fn run_film_from<const D: usize>(
-    film: &mut Film<D>,
-    observer: &mut dyn Observer<D>,
-    source: &mut dyn PolymerSource<D>,
-    resume: Option<Progress>,
-) -> Result<TensileRun> {
-    let p = film.params.clone();
-    if !(p.pull_speed > 0.0 && p.final_strain > 0.0 && p.sample_strain > 0.0) {
-        return Err(Error::case(
-            "tensile",
-            "needs pull_speed > 0, final_strain > 0 and sample_strain > 0",
-        ));
-    }
-    if !(p.safety > 0.0 && p.safety <= 1.0) {
-        return Err(Error::case("time.dt_factor", "must be in (0, 1]"));
-    }
-    let t_of = |strain: f64| strain * p.length / p.pull_speed;
-    // Targets: (time, sample?, snapshot index).
-    let mut targets: Vec<(f64, bool, Option<usize>)> = Vec::new();
-    let n_samples = (p.final_strain / p.sample_strain * (1.0 + 1e-12)).floor() as usize;
-    for k in 0..=n_samples {
-        targets.push((t_of(k as f64 * p.sample_strain), true, None));
-    }
-    // The end is a sample of its own unless it falls on one: then that sample's time, so
-    // the steps do not depend on final_strain and a run extended by a restart stays the
-    // same bits as one run to the longer strain.
-    let tol = 1e-9 * t_of(p.sample_strain);
-    let t_final = t_of(p.final_strain);
-    if targets.iter().all(|x| (x.0 - t_final).abs() > tol) {
-        targets.push((t_final, true, None));
-    }
-    for (k, &e) in p.snapshot_strains.iter().enumerate() {
-        if !(e >= 0.0 && e.is_finite()) {
-            return Err(Error::case(
-                format!("tensile.snapshot_strains[{k}]"),
-                format!("must be a strain >= 0, got {e}"),
-            ));
-        }
-        if e > p.final_strain * (1.0 + 1e-12) {
-            // Kept in the case so that a run extended by a restart takes it.
-            log::info!(
-                "tensile.snapshot_strains[{k}] = {e} is beyond final_strain = {}: not taken \
-                 in this run",
-                p.final_strain
-            );
-            continue;
-        }
-        targets.push((t_of(e), false, Some(k)));
-    }
-    targets.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // Merge targets closer than 1e-9 of the sample interval.
-    let mut merged: Vec<(f64, bool, Vec<usize>)> = Vec::new();
-    for (t, sample, snap) in targets {
-        match merged.last_mut() {
-            Some(last) if (t - last.0).abs() <= tol => {
-                last.1 |= sample;
-                last.2.extend(snap);
-            }
-            _ => merged.push((t, sample, snap.into_iter().collect())),
-        }
-    }
-    let t_end = merged.last().map_or(0.0, |m| m.0);
-
-    let start = Instant::now();
-    let mut last_log = Instant::now();
-    let mut pr = match resume {
-        Some(pr) => {
-            film.gradient_fallbacks = pr.gradient_fallbacks;
-            pr
-        }
-        None => {
-            let clump = film.check()?;
-            source.update(film)?;
-            Progress {
-                steps: 0,
-                dt_range: [f64::MAX, 0.0],
-                samples: Vec::new(),
-                max_fallbacks: 0,
-                gradient_fallbacks: film.gradient_fallbacks,
-                resolution_limited_from: None,
-                min_pair: clump.min_distance,
-                density_range: clump.density_range,
-                clump,
-                done_until: None,
-                stepping_seconds: 0.0,
-                stress_integral: 0.0,
-                last_sample_time: None,
-            }
-        }
-    };
-    let steps0 = pr.steps;
-    let todo = merged
-        .into_iter()
-        .filter(|m| pr.done_until.is_none_or(|d| m.0 > d))
-        .collect::<Vec<_>>();
-    for (t, sample, snaps) in todo {
-        let mut loop_start = Instant::now();
-        while film.system.time < t {
-            // Steps end exactly on the target and on the source's update times.
-            let update_at = source.next_update(film);
-            let stop = if update_at > film.system.time {
-                t.min(update_at)
-            } else {
-                t
-            };
-            let dt = match film.system.step_toward(stop, p.safety) {
-                Ok(dt) => dt,
-                Err(Error::Numerics(m)) => {
-                    return Err(Error::numerics(format!(
-                        "{m} (tensile strain {:.4}). {}",
-                        film.strain(),
-                        film.advice()
-                    )))
-                }
-                Err(e) => return Err(e),
-            };
-            pr.steps += 1;
-            pr.dt_range = [pr.dt_range[0].min(dt), pr.dt_range[1].max(dt)];
-            pr.stress_integral += dt * film.stress();
-            if film.system.time >= source.next_update(film) {
-                source.update(film)?;
-            }
-            if let Some(sh) = film.shifting {
-                sh.apply(&mut film.system, dt);
-            }
-            pr.max_fallbacks = pr.max_fallbacks.max(film.gradient_fallbacks);
-            pr.gradient_fallbacks = film.gradient_fallbacks;
-            let clump = film.check()?;
-            pr.min_pair = pr.min_pair.min(clump.min_distance);
-            pr.density_range = [
-                pr.density_range[0].min(clump.density_range[0]),
-                pr.density_range[1].max(clump.density_range[1]),
-            ];
-            pr.clump = clump;
-            if last_log.elapsed().as_secs_f64() >= p.progress_seconds {
-                // Rank-local figures only: the ranks' clocks do not agree, so no collective.
-                last_log = Instant::now();
-                let done = film.system.time / t_end;
-                let elapsed = start.elapsed().as_secs_f64();
-                let steps = pr.steps;
-                log::info!(
-                    "tensile: strain {:.3} of {}, stress {:.4e}, d/d0 {:.4} (last sample), step \
-                     {steps}, dt {dt:.3e}, ETA {:.0} s",
-                    film.strain(),
-                    p.final_strain,
-                    film.stress(),
-                    pr.samples.last().map_or(1.0, |s: &Sample| s.width_ratio),
-                    elapsed * (1.0 - done) / done.max(1e-12)
-                );
-            }
-            pr.stepping_seconds += loop_start.elapsed().as_secs_f64();
-            observer.after_step(film, &pr, source, false)?;
-            loop_start = Instant::now();
-        }
-        pr.stepping_seconds += loop_start.elapsed().as_secs_f64();
-        let mut s = film.measure(&pr.clump);
-        s.broken_bond_fraction = source.broken_fraction();
-        [s.polymer_stress_rms, s.polymer_noise_rms] = source.noise();
-        if s.min_width_particles < NECK_PARTICLES && pr.resolution_limited_from.is_none() {
-            log::warn!(
-                "tensile: at strain {:.3} the narrowest part of the film is {:.1} particle \
-                 spacings wide (below {NECK_PARTICLES}); from here the neck is under-resolved \
-                 and may pinch off numerically (a stress drop then is not material failure): \
-                 refine the film (tensile.nx, now {})",
-                s.strain,
-                s.min_width_particles,
-                p.nx
-            );
-            pr.resolution_limited_from = Some(s.strain);
-        }
-        if sample {
-            if let Some(t0) = pr.last_sample_time.filter(|&t0| s.time > t0) {
-                s.stress_mean = pr.stress_integral / (s.time - t0);
-            }
-            pr.stress_integral = 0.0;
-            pr.last_sample_time = Some(s.time);
-            observer.sample(film, &s)?;
-            pr.samples.push(s);
-        }
-        for k in snaps {
-            observer.snapshot(film, &s, k)?;
-        }
-        pr.done_until = Some(t);
-    }
-    observer.after_step(film, &pr, source, true)?;
-    log::debug!("tensile: {} steps in this run", pr.steps - steps0);
-    Ok(TensileRun {
-        steps: pr.steps,
-        particles: [film.n_fluid, film.system.n_global() - film.n_fluid],
-        dt_range: pr.dt_range,
-        max_gradient_fallbacks: film.system.comm().max1(pr.max_fallbacks as f64) as usize,
-        min_pair_distance: pr.min_pair,
-        density_range: pr.density_range,
-        resolution_limited_from: pr.resolution_limited_from,
-        stepping_seconds: pr.stepping_seconds,
-        samples: pr.samples,
-    })
-}
-
-/// Neck width, in particle spacings, below which a run is flagged as resolution limited.
-pub const NECK_PARTICLES: f64 = 4.0;

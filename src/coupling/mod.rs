@@ -7,7 +7,10 @@
 //! - [`batch`]: a worker's micro simulations and how it serves one interval;
 //! - [`coupler`]: one rank's side: the macro exchange and the worker loop;
 //! - [`transport`]: the messages of an interval, behind a trait (MPI in
-//!   [`crate::parallel::coupling_comm`]).
+//!   [`crate::parallel::coupling_comm`]);
+//! - [`source`]: where the macroscale's polymer stress comes from (a constant viscosity or
+//!   the micro simulations);
+//! - [`driver`]: the one loop that steps a macroscale to its targets with its source.
 //!
 //! Scheme (synchronous, first order in t_coupling): at t_n the macro gradient L_n is frozen
 //! and sent; each micro simulation advances over [t_n, t_n + dt_c] under L_n' and returns the
@@ -16,7 +19,9 @@
 
 pub mod batch;
 pub mod coupler;
+pub mod driver;
 pub mod placement;
+pub mod source;
 pub mod transport;
 
 pub use crate::continuum::system::filter_step;

@@ -7,6 +7,9 @@ use super::coupled;
 use crate::continuum::channel::{
     build, fluid_count, profile, run as run_channel, ChannelParams, Profile,
 };
+use crate::continuum::system::ContinuumSystem;
+use crate::coupling::driver::{drive, Driven, Pace};
+use crate::coupling::source::{CoupledPolymer, MacroRun, PolymerSource};
 use crate::io::case::{ModelKind, SpringKind};
 use crate::io::output::Csv;
 use crate::io::Case;
@@ -29,7 +32,11 @@ pub struct ChannelResult {
     /// Steps taken.
     pub steps: u64,
     /// Costs of the coupling on rank 0 (coupled runs).
-    pub coupling: Option<coupled::MacroRun>,
+    pub coupling: Option<MacroRun>,
+    /// The noise of the coupled stress (coupled runs, see
+    /// [`crate::coupling::source::NoiseTally::summary`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coupling_noise: Option<serde_json::Value>,
 }
 
 /// Run the channel decomposed over all ranks (slabs across the gap; the profiles are the same
@@ -76,13 +83,14 @@ fn one(case: &Case, out: &Path, world: &World) -> Result<ChannelResult> {
         (_, true) => run_coupled::<3>(case, &p, world, out)?,
     };
     // Worker-only ranks of a coupled run have no macroscale.
-    let Some((profiles, wall_force, steps, coupling)) = ran else {
+    let Some(ran) = ran else {
         return Ok(ChannelResult {
             times: c.times.clone(),
             max_relative_error: Vec::new(),
             wall_force: [Vec::new(), Vec::new()],
             steps: 0,
             coupling: None,
+            coupling_noise: None,
         });
     };
     let mut csv = if world.rank() == 0 {
@@ -94,7 +102,7 @@ fn one(case: &Case, out: &Path, world: &World) -> Result<ChannelResult> {
         None
     };
     let mut errors = Vec::new();
-    for prof in &profiles {
+    for prof in &ran.profiles {
         let mut worst: f64 = 0.0;
         let mut scale: f64 = 0.0;
         for (&y, &v) in prof.y.iter().zip(&prof.vx) {
@@ -118,20 +126,65 @@ fn one(case: &Case, out: &Path, world: &World) -> Result<ChannelResult> {
     Ok(ChannelResult {
         times: c.times.clone(),
         max_relative_error: errors,
-        wall_force,
-        steps,
-        coupling,
+        wall_force: ran.wall_force,
+        steps: ran.steps,
+        coupling: ran.coupling,
+        coupling_noise: ran.coupling_noise,
     })
 }
 
-/// What a channel run gives a macro rank: profiles, final wall forces, steps.
-type Ran = (Vec<Profile>, [Vec<f64>; 2], u64, Option<coupled::MacroRun>);
+/// What a channel run gives a macro rank.
+struct Ran {
+    profiles: Vec<Profile>,
+    /// Force of the fluid on the bottom and top walls at the end.
+    wall_force: [Vec<f64>; 2],
+    steps: u64,
+    coupling: Option<MacroRun>,
+    coupling_noise: Option<serde_json::Value>,
+}
 
-/// The channel run in D dimensions: profiles, final wall forces, steps.
+/// The components of the force on wall `k` of `walls`.
+fn wall_force<const D: usize>(walls: &[crate::geometry::Vector<D>], k: usize) -> Vec<f64> {
+    walls[k].iter().copied().collect()
+}
+
+/// The channel run in D dimensions.
 fn run_in<const D: usize>(p: &ChannelParams, world: &World) -> Result<Ran> {
     let r = run_channel::<D>(p, world.macro_comm())?;
-    let wf = |k: usize| r.wall_force[k].iter().copied().collect::<Vec<f64>>();
-    Ok((r.profiles, [wf(0), wf(1)], r.steps, None))
+    Ok(Ran {
+        wall_force: [wall_force(&r.wall_force, 0), wall_force(&r.wall_force, 1)],
+        profiles: r.profiles,
+        steps: r.steps,
+        coupling: None,
+        coupling_noise: None,
+    })
+}
+
+/// The channel as the driver runs it: a profile at every sample time.
+struct Profiles<'a, const D: usize> {
+    sys: &'a mut ContinuumSystem<D>,
+    height: f64,
+    ny: usize,
+    taken: Vec<Profile>,
+}
+
+impl<const D: usize> Driven<D> for Profiles<'_, D> {
+    fn system(&mut self) -> &mut ContinuumSystem<D> {
+        self.sys
+    }
+
+    fn stepped(&mut self, _dt: f64, _source: &mut dyn PolymerSource<D>) -> Result<()> {
+        Ok(())
+    }
+
+    fn reached(&mut self, _k: usize, _source: &mut dyn PolymerSource<D>) -> Result<()> {
+        self.taken.push(profile(self.sys, self.height, self.ny));
+        Ok(())
+    }
+
+    fn progress(&self) -> String {
+        "coupled channel".into()
+    }
 }
 
 /// The coupled channel: macro ranks run the macroscale and their share of the micro
@@ -163,12 +216,27 @@ fn run_coupled<const D: usize>(
             return Err(e);
         }
     };
-    let mut profiles = Vec::new();
-    let progress = case.output.progress_seconds;
-    let run = coupled::drive(&mut s, &mut coupler, &p.times, p.safety, progress, |s| {
-        profiles.push(profile(s, p.height, p.ny));
-        Ok(())
-    })?;
+    let mut source = CoupledPolymer::new(&mut coupler);
+    let mut profiles = Profiles {
+        sys: &mut s,
+        height: p.height,
+        ny: p.ny,
+        taken: Vec::new(),
+    };
+    let pace = Pace {
+        safety: p.safety,
+        progress_seconds: case.output.progress_seconds,
+        fresh: true,
+    };
+    let steps = drive(&mut profiles, &mut source, &p.times, pace);
+    let run = MacroRun {
+        steps: *steps.as_ref().unwrap_or(&0),
+        ..source.costs()
+    };
+    let noise = source.noise_summary();
+    // The workers are released at the end, also after a failure.
+    coupler.finish(steps.as_ref().map(|_| ()));
+    steps?;
     log::info!(
         "coupled channel: {} macro steps, {} coupling intervals; rank 0 wall time: macro {:.2} \
          s, micro {:.2} s, communication + waiting {:.2} s; {:.0} gradient bytes sent per \
@@ -180,8 +248,13 @@ fn run_coupled<const D: usize>(
         run.wait_seconds,
         run.bytes_per_interval
     );
-    let wf = |k: usize| s.wall_force[k].iter().copied().collect::<Vec<f64>>();
-    Ok(Some((profiles, [wf(0), wf(1)], run.steps, Some(run))))
+    Ok(Some(Ran {
+        profiles: profiles.taken,
+        wall_force: [wall_force(&s.wall_force, 0), wall_force(&s.wall_force, 1)],
+        steps: run.steps,
+        coupling: Some(run),
+        coupling_noise: Some(noise),
+    }))
 }
 
 /// The Waters–King problem of a coupled Oldroyd-B channel (micro model `oldroyd_b` or

@@ -5,6 +5,7 @@ pub mod calibrate;
 pub mod channel;
 pub mod checkpoints;
 pub mod coupled;
+pub mod film;
 pub mod form;
 pub mod memory;
 pub mod model_shear;

@@ -15,15 +15,13 @@
 
 use super::checkpoints::{self, Checkpointer};
 use super::coupled;
-use super::coupled::CoupledState;
+use super::film::{run_film, Observer, Progress};
 use super::regions::Assignment;
 use super::RunOptions;
 use crate::continuum::comm::Comm;
 use crate::continuum::decomp::Record;
-use crate::continuum::tensile::{
-    build, fluid_count, run_film_from, Film, NewtonianPolymer, Observer, PolymerSource, Progress,
-    RemedyChoice, Sample, TensileParams,
-};
+use crate::continuum::tensile::{build, fluid_count, Film, RemedyChoice, Sample, TensileParams};
+use crate::coupling::source::{CoupledPolymer, CoupledState, NewtonianPolymer, PolymerSource};
 use crate::io::case::RemedyKind;
 use crate::io::checkpoint::{Checkpoint, Part};
 use crate::io::fields::FieldSeries;
@@ -239,7 +237,7 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
             out,
             comm,
             writes,
-            &mut NewtonianPolymer,
+            &mut NewtonianPolymer::default(),
             &mut ck,
             resume,
         )?;
@@ -268,7 +266,7 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
         coupled::micro_report(world, &coupler, tau_m, out, &regions)?;
         return Ok(None);
     };
-    let mut source = coupled::CoupledPolymer::new(&mut coupler);
+    let mut source = CoupledPolymer::new(&mut coupler);
     let r = one(
         case,
         out,
@@ -657,7 +655,7 @@ fn one(
         vtk: format.vtk(),
     };
     let start = std::time::Instant::now();
-    let res = run_film_from(&mut film, &mut w, source, progress)?;
+    let res = run_film(&mut film, &mut w, source, progress)?;
     if let Some(f) = w.files.as_mut() {
         f.csv.flush()?;
         f.diag.flush()?;
