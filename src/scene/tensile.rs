@@ -15,7 +15,7 @@
 
 use super::checkpoints::{self, Checkpointer};
 use super::coupled;
-use super::film::{run_film, Observer, Progress};
+use super::film::{run_film, Observer, Progress, TensileRun};
 use super::regions::Assignment;
 use super::RunOptions;
 use crate::continuum::comm::Comm;
@@ -352,6 +352,44 @@ struct Writer<'a> {
 }
 
 impl Files {
+    /// `tensile.csv` and `tensile-diagnostics.csv` in `out`, with the samples of `resumed`
+    /// again (the tables of a restart are the same bits as if the run never stopped).
+    fn create(out: &Path, units: Units, resumed: Option<&Progress>) -> Result<Self> {
+        let mut header = vec![
+            "time",
+            "strain",
+            "stress",
+            "width_ratio",
+            "broken_bond_fraction",
+            "stress_mean",
+        ];
+        header.extend(physical_columns(&units));
+        let mut files = Files {
+            units,
+            csv: Csv::create(&out.join("tensile.csv"), &header)?,
+            diag: Csv::create(
+                &out.join("tensile-diagnostics.csv"),
+                &[
+                    "time",
+                    "strain",
+                    "stress_estimate",
+                    "area",
+                    "mid_stretch",
+                    "min_width_particles",
+                    "min_pair_distance",
+                    "density_min",
+                    "density_max",
+                    "polymer_stress_rms",
+                    "polymer_noise_rms",
+                ],
+            )?,
+        };
+        for s in resumed.map_or(&[][..], |pr| &pr.samples) {
+            files.row(s)?;
+        }
+        Ok(files)
+    }
+
     fn row(&mut self, s: &Sample) -> Result<()> {
         let u = &self.units;
         let mut row = vec![
@@ -558,89 +596,22 @@ fn one(
     resume: Option<(&Checkpoint, SceneState)>,
 ) -> Result<serde_json::Value> {
     let p = params(case)?;
-    let eta_p = if case.is_coupled() {
-        case.macro_polymer_viscosity().unwrap_or(f64::INFINITY)
-    } else {
-        p.eta_p
-    };
-    if writes && p.eta > eta_p {
-        // The film's medium is [macro] when the case has one, else [sdpd].
-        let key = if case.macro_.is_some() {
-            "macro.eta"
-        } else {
-            "sdpd.eta"
-        };
-        log::warn!(
-            "tensile: most of the viscosity is the SPH pair friction ({key} = {} > the \
-             polymer viscosity {eta_p}); its stress at a free surface is not the Newtonian \
-             one (measured: the tensile stress 35% below 4 eta V/L with sdpd.zeta = 0), so \
-             carry the viscosity by the polymer (tensile.eta_p or the micro model)",
-            p.eta,
-        );
+    if writes {
+        warn_pair_friction(case, &p);
     }
     let mut film = build::<2>(&p, comm)?;
     let (progress, snapshots, series_state) = match resume {
         Some((c, st)) => {
-            film.system
-                .restore(&c.records()?, &c.dynamics()?, &c.globals()?)?;
-            source.resume(&st.source)?;
-            checkpoints.restored();
-            if writes {
-                log::info!(
-                    "restarted from {} at t = {:.6}, strain {:.4}, step {} (written on {} \
-                     rank(s))",
-                    c.path().display(),
-                    c.header.time,
-                    film.strain(),
-                    c.header.step,
-                    c.header.ranks
-                );
-            }
+            restore(&mut film, source, checkpoints, c, &st.source, writes)?;
             (Some(st.progress), st.snapshots, st.series)
         }
         None => (None, Vec::new(), None),
     };
     let units = case.units();
-    let files = if writes {
-        let mut header = vec![
-            "time",
-            "strain",
-            "stress",
-            "width_ratio",
-            "broken_bond_fraction",
-            "stress_mean",
-        ];
-        header.extend(physical_columns(&units));
-        Some(Files {
-            units,
-            csv: Csv::create(&out.join("tensile.csv"), &header)?,
-            diag: Csv::create(
-                &out.join("tensile-diagnostics.csv"),
-                &[
-                    "time",
-                    "strain",
-                    "stress_estimate",
-                    "area",
-                    "mid_stretch",
-                    "min_width_particles",
-                    "min_pair_distance",
-                    "density_min",
-                    "density_max",
-                    "polymer_stress_rms",
-                    "polymer_noise_rms",
-                ],
-            )?,
-        })
-    } else {
-        None
+    let files = match writes {
+        true => Some(Files::create(out, units, progress.as_ref())?),
+        false => None,
     };
-    let mut files = files;
-    if let (Some(f), Some(pr)) = (files.as_mut(), &progress) {
-        // The tables again up to the checkpoint: the same bits as the run never stopped.
-        for s in &pr.samples {
-            f.row(s)?;
-        }
-    }
     let format = case.output.fields;
     let series = match &series_state {
         Some(v) => Some(FieldSeries::resume(out, "fields", v)?),
@@ -660,29 +631,71 @@ fn one(
         f.csv.flush()?;
         f.diag.flush()?;
     }
-    let seconds = start.elapsed().as_secs_f64();
-    let particles = (res.particles[0] + res.particles[1]) as f64;
-    // Deviations from the closed forms (reported, not judged: tests judge).
-    let area_error = res
-        .samples
-        .iter()
-        .map(|s| (s.area_volume - 1.0).abs())
-        .fold(0.0, f64::max);
-    let necking_error = res
-        .samples
-        .iter()
-        .filter(|s| s.strain <= 1.0 + 1e-9)
-        .map(|s| (s.width_ratio * (1.0 + s.strain) - 1.0).abs())
-        .fold(0.0, f64::max);
-    let stress_error = res
-        .samples
-        .iter()
-        .filter(|s| s.strain >= 0.1 - 1e-9)
-        .map(|s| (s.stress / s.stress_estimate - 1.0).abs())
-        .fold(0.0, f64::max);
-    let last = res.samples.last().copied();
-    let points: Vec<crate::continuum::curve::Point> = res
-        .samples
+    let mut v = figures(&p, &res, &units, start.elapsed().as_secs_f64());
+    v["snapshots"] = json!(w.snapshots);
+    v["checkpoints"] = w.checkpoints.summary();
+    if let Some(m) = case.tensile.as_ref().and_then(|t| t.measured.as_ref()) {
+        v["measured_comparison"] = measured_comparison(m, &curve_points(&res.samples), &units)?;
+    }
+    Ok(v)
+}
+
+/// Warn when most of the film's viscosity is the SPH pair friction, whose stress at a free
+/// surface is not the Newtonian one.
+fn warn_pair_friction(case: &Case, p: &TensileParams) {
+    let eta_p = if case.is_coupled() {
+        case.macro_polymer_viscosity().unwrap_or(f64::INFINITY)
+    } else {
+        p.eta_p
+    };
+    if p.eta <= eta_p {
+        return;
+    }
+    // The film's medium is [macro] when the case has one, else [sdpd].
+    let key = if case.macro_.is_some() {
+        "macro.eta"
+    } else {
+        "sdpd.eta"
+    };
+    log::warn!(
+        "tensile: most of the viscosity is the SPH pair friction ({key} = {} > the polymer \
+         viscosity {eta_p}); its stress at a free surface is not the Newtonian one (measured: \
+         the tensile stress 35% below 4 eta V/L with sdpd.zeta = 0), so carry the viscosity by \
+         the polymer (tensile.eta_p or the micro model)",
+        p.eta,
+    );
+}
+
+/// The film and its polymer source as checkpoint `c` saved them (`source_state` the
+/// source's own progress).
+fn restore(
+    film: &mut Film<2>,
+    source: &mut dyn PolymerSource<2>,
+    checkpoints: &mut Checkpointer,
+    c: &Checkpoint,
+    source_state: &str,
+    writes: bool,
+) -> Result<()> {
+    film.system
+        .restore(&c.records()?, &c.dynamics()?, &c.globals()?)?;
+    source.resume(source_state)?;
+    checkpoints.restored();
+    if writes {
+        log::info!(
+            "restarted from {} at t = {:.6}, strain {:.4}, step {} (written on {} rank(s))",
+            c.path().display(),
+            c.header.time,
+            film.strain(),
+            c.header.step,
+            c.header.ranks
+        );
+    }
+    Ok(())
+}
+
+/// The stress–strain curve of the samples (the stress averaged over each sample interval).
+fn curve_points(samples: &[Sample]) -> Vec<crate::continuum::curve::Point> {
+    samples
         .iter()
         .map(|s| crate::continuum::curve::Point {
             strain: s.strain,
@@ -690,7 +703,29 @@ fn one(
             width_ratio: s.width_ratio,
             broken_bond_fraction: s.broken_bond_fraction,
         })
-        .collect();
+        .collect()
+}
+
+/// The final figures of a run of `seconds` for `summary.json` (but the snapshots, the
+/// checkpoints and the measured comparison), with the deviations from the closed forms
+/// (reported, not judged: tests judge).
+fn figures(p: &TensileParams, res: &TensileRun, units: &Units, seconds: f64) -> serde_json::Value {
+    let particles = (res.particles[0] + res.particles[1]) as f64;
+    let worst = |keep: &dyn Fn(&Sample) -> bool, err: &dyn Fn(&Sample) -> f64| {
+        res.samples
+            .iter()
+            .filter(|s| keep(s))
+            .map(|s| err(s).abs())
+            .fold(0.0, f64::max)
+    };
+    let area_error = worst(&|_| true, &|s| s.area_volume - 1.0);
+    let necking_error = worst(&|s| s.strain <= 1.0 + 1e-9, &|s| {
+        s.width_ratio * (1.0 + s.strain) - 1.0
+    });
+    let stress_error = worst(&|s| s.strain >= 0.1 - 1e-9, &|s| {
+        s.stress / s.stress_estimate - 1.0
+    });
+    let last = res.samples.last().copied();
     log::info!(
         "tensile: {} steps in {seconds:.1} s ({:.2} steps/s in the stepping loop); max \
          |area - 1| {area_error:.2e}, max |d/d0 L/L0 - 1| to strain 1 {necking_error:.3}, \
@@ -698,8 +733,8 @@ fn one(
         res.steps,
         res.steps as f64 / res.stepping_seconds
     );
-    let curve = crate::continuum::curve::CurveFigures::of(&points);
-    let physical = physical_figures(&units, &res.samples, curve.as_ref(), last.as_ref());
+    let curve = crate::continuum::curve::CurveFigures::of(&curve_points(&res.samples));
+    let physical = physical_figures(units, &res.samples, curve.as_ref(), last.as_ref());
     let mut v = json!({
         "steps": res.steps,
         "particles": res.particles,
@@ -716,8 +751,6 @@ fn one(
         "density_range": res.density_range,
         "max_gradient_fallbacks": res.max_gradient_fallbacks,
         "curve": curve,
-        "snapshots": w.snapshots,
-        "checkpoints": w.checkpoints.summary(),
         "cost_particle_steps": res.steps as f64 * particles,
         "stepping_seconds": res.stepping_seconds,
         "macro_steps_per_second": res.steps as f64 / res.stepping_seconds,
@@ -726,30 +759,37 @@ fn one(
     if let Some(physical) = physical {
         v["physical"] = physical;
     }
-    if let Some(m) = case.tensile.as_ref().and_then(|t| t.measured.as_ref()) {
-        let measured = crate::io::measured::read_tensile_curve(Path::new(m), &units)?;
-        let c = crate::continuum::compare::compare(&points, &measured);
-        if let Some(c) = &c {
-            log::info!(
-                "against the measured curve `{m}`: L2 {:.3} over {} points, peak {:+.1}% (at \
-                 strain {} against {}), failure strain {:?} against {:?}",
-                c.l2,
-                c.points,
-                100.0 * c.peak_stress_error,
-                c.strain_at_peak,
-                c.measured_strain_at_peak,
-                c.failure_strain,
-                c.measured_failure_strain
-            );
-        }
-        v["measured_comparison"] = json!({
-            "file": m,
-            "comparison": c,
-            "peak_stress_pa": c.and_then(|c| units.stress_pa(c.peak_stress)),
-            "measured_peak_stress_pa": c.and_then(|c| units.stress_pa(c.measured_peak_stress)),
-        });
+    v
+}
+
+/// The curve `points` against the measured curve in file `m` (`tensile.measured`), logged
+/// and for `summary.json`.
+fn measured_comparison(
+    m: &str,
+    points: &[crate::continuum::curve::Point],
+    units: &Units,
+) -> Result<serde_json::Value> {
+    let measured = crate::io::measured::read_tensile_curve(Path::new(m), units)?;
+    let c = crate::continuum::compare::compare(points, &measured);
+    if let Some(c) = &c {
+        log::info!(
+            "against the measured curve `{m}`: L2 {:.3} over {} points, peak {:+.1}% (at \
+             strain {} against {}), failure strain {:?} against {:?}",
+            c.l2,
+            c.points,
+            100.0 * c.peak_stress_error,
+            c.strain_at_peak,
+            c.measured_strain_at_peak,
+            c.failure_strain,
+            c.measured_failure_strain
+        );
     }
-    Ok(v)
+    Ok(json!({
+        "file": m,
+        "comparison": c,
+        "peak_stress_pa": c.and_then(|c| units.stress_pa(c.peak_stress)),
+        "measured_peak_stress_pa": c.and_then(|c| units.stress_pa(c.measured_peak_stress)),
+    }))
 }
 
 /// The figures of `summary.json` in SI units (`final.physical`; `None` without [units]):
