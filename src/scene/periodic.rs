@@ -3,11 +3,12 @@
 //! the replica's averages.
 
 use super::setup::{self, Setup};
-use crate::geometry::Matrix;
+use crate::geometry::{Matrix, Vector};
 use crate::io::case::SceneKind;
 use crate::io::output::{replica_file, Csv};
 use crate::io::Case;
 use crate::micro::stress::{batch_mean_stderr, deviatoric, StressMean, StressParts};
+use crate::sdpd::system::System;
 use crate::Result;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -181,40 +182,14 @@ pub fn run_replica<const D: usize>(
     } = setup::build::<D>(case, replica as u64)?;
     let flow = case.scene == SceneKind::Shear;
     let o = &case.output;
-    let mut thermo = Csv::create(
-        &out.join(replica_file("thermo", replica)),
-        &[
-            "step",
-            "time",
-            "kinetic_temperature",
-            "pressure",
-            "momentum",
-        ],
-    )?;
-    let cols = stress_columns::<D>();
-    let units = case.units();
-    let mut stress_csv = if flow {
-        let mut h = vec!["time"];
-        h.extend(cols.iter().map(|c| c.0));
-        h.extend(physical_stress_columns(&units));
-        Some(Csv::create(&out.join(replica_file("stress", replica)), &h)?)
-    } else {
-        None
-    };
+    let mut tables = Tables::<D>::create(case, replica, out, flow)?;
     let mut progress = Progress {
         start,
         last: start,
         every: o.progress_seconds,
         total: steps,
     };
-
-    let p0 = system.particles.momentum();
-    let mut momentum_drift: f64 = 0.0;
-    let mut temps = Vec::new();
-    let mut row_mean = StressMean::<D>::default();
-    let mut run_mean = StressMean::<D>::default();
-    let mut row_visc = Vec::new();
-    let mut rows_all: Vec<Matrix<D>> = Vec::new();
+    let mut tally = Tally::<D>::new(&system);
     for n in 1..=steps {
         let grad = schedule.at(system.time);
         if grad != *system.gradient() {
@@ -222,14 +197,153 @@ pub fn run_replica<const D: usize>(
         }
         let want_stress = flow || n % o.thermo_every == 0;
         system.step(want_stress)?;
+        let averaging = system.time >= case.time.t_average_from - 1e-12;
+        let (temp, sample) = tally.step(&system, want_stress, flow, averaging);
+        if n % o.thermo_every == 0 {
+            tables.thermo(n, &system, temp, sample.as_ref())?;
+        }
+        if n % o.stress_every == 0 {
+            tables.stress(&system, &mut tally, averaging)?;
+        }
+        progress.maybe_log(replica, n, system.time, temp, system.particles.len());
+    }
+    tables.thermo.flush()?;
+    if let Some(csv) = tables.stress.as_mut() {
+        csv.flush()?;
+    }
+    Ok(ReplicaResult {
+        replica,
+        rank,
+        steps,
+        wall_seconds: start.elapsed().as_secs_f64(),
+        ..tally.result(&system, flow)
+    })
+}
+
+/// The tables of a replica: `thermo.csv`, and `stress.csv` under flow.
+struct Tables<const D: usize> {
+    thermo: Csv,
+    stress: Option<Csv>,
+    columns: Vec<(&'static str, usize, usize)>,
+    units: crate::units::Units,
+}
+
+impl<const D: usize> Tables<D> {
+    fn create(case: &Case, replica: usize, out: &Path, flow: bool) -> Result<Self> {
+        let thermo = Csv::create(
+            &out.join(replica_file("thermo", replica)),
+            &[
+                "step",
+                "time",
+                "kinetic_temperature",
+                "pressure",
+                "momentum",
+            ],
+        )?;
+        let columns = stress_columns::<D>();
+        let units = case.units();
+        let stress = if flow {
+            let mut h = vec!["time"];
+            h.extend(columns.iter().map(|c| c.0));
+            h.extend(physical_stress_columns(&units));
+            Some(Csv::create(&out.join(replica_file("stress", replica)), &h)?)
+        } else {
+            None
+        };
+        Ok(Tables {
+            thermo,
+            stress,
+            columns,
+            units,
+        })
+    }
+
+    /// The row of step `n` in `thermo.csv` (pressure from the stress `sample`, if taken).
+    fn thermo(
+        &mut self,
+        n: u64,
+        system: &System<D>,
+        temp: f64,
+        sample: Option<&StressParts<D>>,
+    ) -> Result<()> {
+        let pressure = sample.map_or(f64::NAN, |s| -s.total().trace() / D as f64);
+        let momentum = system.particles.momentum().norm();
+        self.thermo
+            .row(&[n as f64, system.time, temp, pressure, momentum])
+    }
+
+    /// The row of `stress.csv` (under flow): the stress averaged since the last row, which
+    /// the tally then forgets (and keeps for the run's errors when `averaging`).
+    fn stress(&mut self, system: &System<D>, tally: &mut Tally<D>, averaging: bool) -> Result<()> {
+        let Some(csv) = self.stress.as_mut() else {
+            return Ok(());
+        };
+        if tally.row_mean.count() == 0 {
+            return Ok(());
+        }
+        let m = tally.row_mean.mean().total();
+        let mut row = vec![system.time];
+        row.extend(self.columns.iter().map(|&(_, a, b)| m[(a, b)]));
+        row.extend(self.units.time_s(system.time));
+        row.extend(self.units.stress_pa(m[(0, 1)]));
+        csv.row(&row)?;
+        if averaging {
+            tally
+                .row_visc
+                .push(effective_viscosity(&m, system.gradient()));
+            tally.rows_all.push(m);
+        }
+        tally.row_mean = StressMean::default();
+        Ok(())
+    }
+}
+
+/// What a replica accumulates step by step.
+struct Tally<const D: usize> {
+    /// Momentum at the start.
+    p0: Vector<D>,
+    momentum_drift: f64,
+    /// Kinetic temperatures of the averaging window.
+    temps: Vec<f64>,
+    /// Stress since the last `stress.csv` row.
+    row_mean: StressMean<D>,
+    /// Stress over the averaging window.
+    run_mean: StressMean<D>,
+    /// Effective viscosity and stress of each row in the averaging window.
+    row_visc: Vec<f64>,
+    rows_all: Vec<Matrix<D>>,
+}
+
+impl<const D: usize> Tally<D> {
+    fn new(system: &System<D>) -> Self {
+        Tally {
+            p0: system.particles.momentum(),
+            momentum_drift: 0.0,
+            temps: Vec::new(),
+            row_mean: StressMean::default(),
+            run_mean: StressMean::default(),
+            row_visc: Vec::new(),
+            rows_all: Vec::new(),
+        }
+    }
+
+    /// Tally a step that ended in `system`: its kinetic temperature and, when `want_stress`,
+    /// its stress sample (summed under `flow`, into the run's mean when `averaging`).
+    fn step(
+        &mut self,
+        system: &System<D>,
+        want_stress: bool,
+        flow: bool,
+        averaging: bool,
+    ) -> (f64, Option<StressParts<D>>) {
         let p = &system.particles;
         let scale: f64 = p.vel.iter().zip(&p.mass).map(|(u, m)| m * u.norm()).sum();
-        momentum_drift =
-            momentum_drift.max((p.momentum() - p0).norm() / scale.max(f64::MIN_POSITIVE));
+        self.momentum_drift = self
+            .momentum_drift
+            .max((p.momentum() - self.p0).norm() / scale.max(f64::MIN_POSITIVE));
         let temp = p.kinetic_temperature();
-        let averaging = system.time >= case.time.t_average_from - 1e-12;
         if averaging {
-            temps.push(temp);
+            self.temps.push(temp);
         }
         let sample = want_stress.then(|| {
             StressParts::new(
@@ -240,75 +354,57 @@ pub fn run_replica<const D: usize>(
         });
         if let Some(s) = &sample {
             if flow {
-                row_mean.push(s);
+                self.row_mean.push(s);
                 if averaging {
-                    run_mean.push(s);
+                    self.run_mean.push(s);
                 }
             }
         }
-        if n % o.thermo_every == 0 {
-            let pressure = sample.map_or(f64::NAN, |s| -s.total().trace() / D as f64);
-            thermo.row(&[n as f64, system.time, temp, pressure, p.momentum().norm()])?;
-        }
-        if let Some(csv) = stress_csv.as_mut() {
-            if n % o.stress_every == 0 && row_mean.count() > 0 {
-                let m = row_mean.mean().total();
-                let mut row = vec![system.time];
-                row.extend(cols.iter().map(|&(_, a, b)| m[(a, b)]));
-                row.extend(units.time_s(system.time));
-                row.extend(units.stress_pa(m[(0, 1)]));
-                csv.row(&row)?;
-                if averaging {
-                    row_visc.push(effective_viscosity(&m, system.gradient()));
-                    rows_all.push(m);
-                }
-                row_mean = StressMean::default();
-            }
-        }
-        progress.maybe_log(replica, n, system.time, temp, system.particles.len());
+        (temp, sample)
     }
-    thermo.flush()?;
-    if let Some(csv) = stress_csv.as_mut() {
-        csv.flush()?;
+
+    /// The replica's figures at the end (`replica`, `rank`, `steps` and `wall_seconds` are
+    /// the caller's).
+    fn result(&self, system: &System<D>, flow: bool) -> ReplicaResult {
+        let (t_mean, t_err) = batch_mean_stderr(&self.temps, BATCHES);
+        let mean = self.run_mean.mean();
+        let stress_stderr = (0..D * D)
+            .map(|k| {
+                let series: Vec<f64> = self.rows_all.iter().map(|m| m[(k / D, k % D)]).collect();
+                batch_mean_stderr(&series, BATCHES).1
+            })
+            .collect();
+        let (_, visc_err) = batch_mean_stderr(&self.row_visc, BATCHES);
+        ReplicaResult {
+            replica: 0,
+            rank: 0,
+            steps: 0,
+            particles: system.particles.len(),
+            wall_seconds: 0.0,
+            mean_kinetic_temperature: t_mean,
+            kinetic_temperature_stderr: t_err,
+            momentum_drift: self.momentum_drift,
+            stress: flat(&mean.total()),
+            stress_stderr,
+            stress_parts: PartsFlat {
+                kinetic: flat(&mean.kinetic),
+                pressure: flat(&mean.pressure),
+                viscous: flat(&mean.viscous),
+                noise: flat(&mean.noise),
+                bond: flat(&mean.bond),
+            },
+            viscosity: if flow {
+                effective_viscosity(&mean.total(), system.gradient())
+            } else {
+                f64::NAN
+            },
+            viscosity_stderr: visc_err,
+            remaps: system.cell.remaps(),
+            hencky_strain: system.cell.hencky_strain(),
+            list_builds: system.list_builds(),
+            dt: system.dt(),
+        }
     }
-    let (t_mean, t_err) = batch_mean_stderr(&temps, BATCHES);
-    let mean = run_mean.mean();
-    let stress_stderr = (0..D * D)
-        .map(|k| {
-            let series: Vec<f64> = rows_all.iter().map(|m| m[(k / D, k % D)]).collect();
-            batch_mean_stderr(&series, BATCHES).1
-        })
-        .collect();
-    let (_, visc_err) = batch_mean_stderr(&row_visc, BATCHES);
-    Ok(ReplicaResult {
-        replica,
-        rank,
-        steps,
-        particles: system.particles.len(),
-        wall_seconds: start.elapsed().as_secs_f64(),
-        mean_kinetic_temperature: t_mean,
-        kinetic_temperature_stderr: t_err,
-        momentum_drift,
-        stress: flat(&mean.total()),
-        stress_stderr,
-        stress_parts: PartsFlat {
-            kinetic: flat(&mean.kinetic),
-            pressure: flat(&mean.pressure),
-            viscous: flat(&mean.viscous),
-            noise: flat(&mean.noise),
-            bond: flat(&mean.bond),
-        },
-        viscosity: if flow {
-            effective_viscosity(&mean.total(), system.gradient())
-        } else {
-            f64::NAN
-        },
-        viscosity_stderr: visc_err,
-        remaps: system.cell.remaps(),
-        hencky_strain: system.cell.hencky_strain(),
-        list_builds: system.list_builds(),
-        dt: system.dt(),
-    })
 }
 
 /// dev(sigma):L / (2 S:S) with S = sym(L): sigma_xy/gamma_dot in simple shear,
