@@ -514,44 +514,75 @@ fn warnings(
     jk: Option<&Jackknife>,
 ) -> Vec<String> {
     let mut w = Vec::new();
-    let m = &sol.best;
-    let s_omega = m.ln_omega_scale.exp();
-    let (lo, hi) = chosen.window();
-    let n = measured.omega.len();
-    if m.covered() < n {
-        let out: Vec<String> = (0..n)
-            .filter(|&i| !m.inside[i])
-            .map(|i| format!("{}", measured.omega[i]))
-            .collect();
+    w.extend(coverage_warning(measured, sol, chosen));
+    w.extend(sweep_edge_warnings(c, sol, chosen));
+    if sol.omega_scale_at_window_edge {
         w.push(format!(
-            "{} of {n} measured points fall outside the simulated window (model omega {:.4} .. \
-             {:.4}) under the time mapping s_omega = {s_omega:.4e}: omega = [{}] (measured \
-             units) are not in the fit; [saos] frequencies from {:.4} to {:.4} (model units) \
-             would cover them all",
-            n - m.covered(),
-            lo.exp(),
-            hi.exp(),
-            out.join(", "),
-            measured.omega[0] * s_omega,
-            measured.omega[n - 1] * s_omega
+            "the time mapping s_omega = {:.4e} is held by the window: the best fit would move \
+             measured points past one of its ends; extend the [saos] frequencies by half a \
+             decade on both sides",
+            sol.best.ln_omega_scale.exp()
         ));
     }
-    let ks = m.ln_k.exp();
-    if sol.k_s_at_low_edge || sol.k_s_at_high_edge {
+    w.extend(fit_error_warning(measured, fams, &sol.best));
+    let ks = sol.best.ln_k.exp();
+    let (klo, khi) = k_s_range(sol, jk);
+    if (c.omega_scale.is_none() || c.g_scale.is_none()) && (klo / ks < 0.9 || khi / ks > 1.1) {
         w.push(format!(
-            "the fitted K_s = {ks:.4} lies at the {} end of calibrate.k_s {:?}: the optimum \
-             may lie beyond it; extend the sweep {}",
-            if sol.k_s_at_low_edge {
-                "lower"
-            } else {
-                "upper"
-            },
+            "K_s is poorly determined by this curve: every K_s from {klo:.4} to {khi:.4} fits \
+             within the realizations' noise of the best error (the fitted scales trade off \
+             against K_s); fix calibrate.omega_scale or calibrate.g_scale from an independent \
+             measurement, widen the [saos] window or add realizations"
+        ));
+    }
+    w
+}
+
+/// The measured points outside the simulated window under the fitted time mapping, if any.
+fn coverage_warning(measured: &Measured, sol: &Solution, chosen: &Family) -> Option<String> {
+    let m = &sol.best;
+    let n = measured.omega.len();
+    if m.covered() >= n {
+        return None;
+    }
+    let s_omega = m.ln_omega_scale.exp();
+    let (lo, hi) = chosen.window();
+    let out: Vec<String> = (0..n)
+        .filter(|&i| !m.inside[i])
+        .map(|i| format!("{}", measured.omega[i]))
+        .collect();
+    Some(format!(
+        "{} of {n} measured points fall outside the simulated window (model omega {:.4} .. \
+         {:.4}) under the time mapping s_omega = {s_omega:.4e}: omega = [{}] (measured units) \
+         are not in the fit; [saos] frequencies from {:.4} to {:.4} (model units) would cover \
+         them all",
+        n - m.covered(),
+        lo.exp(),
+        hi.exp(),
+        out.join(", "),
+        measured.omega[0] * s_omega,
+        measured.omega[n - 1] * s_omega
+    ))
+}
+
+/// The fitted parameters that lie at an end of their sweep (K_s, c_d, phi_gel, eta): the
+/// optimum may lie beyond.
+fn sweep_edge_warnings(
+    c: &crate::io::case::CalibrateSpec,
+    sol: &Solution,
+    chosen: &Family,
+) -> Vec<String> {
+    let mut w = Vec::new();
+    let ks = sol.best.ln_k.exp();
+    if sol.k_s_at_low_edge || sol.k_s_at_high_edge {
+        let (end, side) = match sol.k_s_at_low_edge {
+            true => ("lower", "below"),
+            false => ("upper", "above"),
+        };
+        w.push(format!(
+            "the fitted K_s = {ks:.4} lies at the {end} end of calibrate.k_s {:?}: the optimum \
+             may lie beyond it; extend the sweep {side}",
             c.k_s,
-            if sol.k_s_at_low_edge {
-                "below"
-            } else {
-                "above"
-            }
         ));
     }
     let edge = |v: usize, all: &[usize]| {
@@ -591,54 +622,40 @@ fn warnings(
             }
         }
     }
-    if sol.omega_scale_at_window_edge {
-        w.push(format!(
-            "the time mapping s_omega = {s_omega:.4e} is held by the window: the best fit \
-             would move measured points past one of its ends; extend the [saos] frequencies \
-             by half a decade on both sides"
-        ));
-    }
-    if m.error > MAX_ERROR {
-        let (bias, rms) = ratio_bias(m);
-        let (rlo, rhi) = model_ratio_range(fams);
-        let meas: Vec<f64> = (0..n)
-            .map(|i| measured.g_loss[i] / measured.g_storage[i])
-            .collect();
-        let (mlo, mhi) = meas
-            .iter()
-            .fold((f64::MAX, f64::MIN), |a, &r| (a.0.min(r), a.1.max(r)));
-        let side = if bias > 0.5 * rms {
-            "the model is more viscous".to_string()
-        } else if bias < -0.5 * rms {
-            "the model is more elastic".to_string()
-        } else {
-            "its frequency dependence differs: too viscous at some frequencies, too elastic at \
-             others"
-                .to_string()
-        };
-        w.push(format!(
-            "the fit error E = {:.3} (rms log residual) exceeds {MAX_ERROR} (a factor {:.2} per \
-             point): the swept networks do not represent this curve. At the matched \
-             frequencies the model's G''/G' is off by a factor {:.2} on average ({side}; mean \
-             factor {:.3}); the measured G''/G' spans {mlo:.3} .. {mhi:.3}, the swept networks \
-             reach {rlo:.3} .. {rhi:.3} in the window. What moves G''/G' in this model: \
-             docs/loss-tangent.md",
-            m.error,
-            m.error.exp(),
-            rms.exp(),
-            bias.exp(),
-        ));
-    }
-    let (klo, khi) = k_s_range(sol, jk);
-    if (c.omega_scale.is_none() || c.g_scale.is_none()) && (klo / ks < 0.9 || khi / ks > 1.1) {
-        w.push(format!(
-            "K_s is poorly determined by this curve: every K_s from {klo:.4} to {khi:.4} fits \
-             within the realizations' noise of the best error (the fitted scales trade off \
-             against K_s); fix calibrate.omega_scale or calibrate.g_scale from an independent \
-             measurement, widen the [saos] window or add realizations"
-        ));
-    }
     w
+}
+
+/// When the fit error `m.error` exceeds [`MAX_ERROR`]: which way the model's G''/G' is off
+/// and how far the swept networks reach.
+fn fit_error_warning(measured: &Measured, fams: &[Family], m: &fit::Mapping) -> Option<String> {
+    if m.error <= MAX_ERROR {
+        return None;
+    }
+    let n = measured.omega.len();
+    let (bias, rms) = ratio_bias(m);
+    let (rlo, rhi) = model_ratio_range(fams);
+    let (mlo, mhi) = (0..n)
+        .map(|i| measured.g_loss[i] / measured.g_storage[i])
+        .fold((f64::MAX, f64::MIN), |a, r| (a.0.min(r), a.1.max(r)));
+    let side = if bias > 0.5 * rms {
+        "the model is more viscous"
+    } else if bias < -0.5 * rms {
+        "the model is more elastic"
+    } else {
+        "its frequency dependence differs: too viscous at some frequencies, too elastic at \
+         others"
+    };
+    Some(format!(
+        "the fit error E = {:.3} (rms log residual) exceeds {MAX_ERROR} (a factor {:.2} per \
+         point): the swept networks do not represent this curve. At the matched frequencies \
+         the model's G''/G' is off by a factor {:.2} on average ({side}; mean factor {:.3}); \
+         the measured G''/G' spans {mlo:.3} .. {mhi:.3}, the swept networks reach {rlo:.3} .. \
+         {rhi:.3} in the window. What moves G''/G' in this model: docs/loss-tangent.md",
+        m.error,
+        m.error.exp(),
+        rms.exp(),
+        bias.exp(),
+    ))
 }
 
 /// The K_s range over which the profile (best error at fixed K_s) stays within the
@@ -827,6 +844,31 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
             ),
         ),
     ];
+    lines.extend(cost_lines::<D>(case, net, &omegas, &phis)?);
+    lines.extend(measured_lines(&measured, &omegas, covered));
+    let show = |v: Option<f64>| v.map_or("fitted".to_string(), |x| format!("{x:.6e} (given)"));
+    lines.push((
+        "omega_scale, g_scale".into(),
+        format!("{}, {}", show(c.omega_scale), show(c.g_scale)),
+    ));
+    if let Some(t) = &c.tensile_case {
+        lines.push(("tensile case".into(), t.clone()));
+    }
+    Ok(lines)
+}
+
+/// `--check` lines of the sweep's cost for the network `net` at the frequencies `omegas`
+/// and gel contents `phis`: the step and the steps per realization of each (K_s, eta), the
+/// particles per realization, and the total in particle-steps and core-seconds.
+fn cost_lines<const D: usize>(
+    case: &Case,
+    net: &crate::io::case::NetworkSpec,
+    omegas: &[f64],
+    phis: &[f64],
+) -> Result<Vec<(String, String)>> {
+    let c = spec(case)?;
+    let s = saos_spec(case)?;
+    let mut lines = Vec::new();
     let mut n = 0;
     let mut total = 0.0;
     let cycles = (s.cycles + s.transient_cycles) as f64;
@@ -860,7 +902,9 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
                  {form_steps:.0} formation steps per realization"
             ),
         ));
-        total += (c.c_d.len() * phis.len() * reps) as f64 * (saos_steps + form_steps) * n as f64;
+        total += (c.c_d.len() * phis.len() * case.run.replicas) as f64
+            * (saos_steps + form_steps)
+            * n as f64;
     }
     let rate = if D == 2 { RATE_2D } else { RATE_3D };
     lines.push(("particles per realization".into(), n.to_string()));
@@ -871,41 +915,41 @@ fn plan_dim<const D: usize>(case: &Case) -> Result<Vec<(String, String)>> {
             total / rate
         ),
     ));
+    Ok(lines)
+}
+
+/// `--check` lines of the measured curve against the simulated window `omegas` (`covered`
+/// of its points can be fitted).
+fn measured_lines(measured: &Measured, omegas: &[f64], covered: usize) -> Vec<(String, String)> {
     let nm = measured.omega.len();
-    lines.push((
-        "measured".into(),
-        format!(
-            "{} ({nm} rows, omega {} .. {})",
-            measured.path.display(),
-            measured.omega[0],
-            measured.omega[nm - 1]
-        ),
-    ));
     let (lo, hi) = omegas
         .iter()
         .fold((f64::MAX, f64::MIN), |a, &w| (a.0.min(w), a.1.max(w)));
-    lines.push((
-        "window".into(),
-        format!(
-            "{:.2} decades simulated, {:.2} measured: {covered} of {nm} points can be fitted{}",
-            (hi / lo).log10(),
-            (measured.omega[nm - 1] / measured.omega[0]).log10(),
-            if covered < nm {
-                " (widen the [saos] frequencies to fit them all)"
-            } else {
-                ""
-            }
+    vec![
+        (
+            "measured".into(),
+            format!(
+                "{} ({nm} rows, omega {} .. {})",
+                measured.path.display(),
+                measured.omega[0],
+                measured.omega[nm - 1]
+            ),
         ),
-    ));
-    let show = |v: Option<f64>| v.map_or("fitted".to_string(), |x| format!("{x:.6e} (given)"));
-    lines.push((
-        "omega_scale, g_scale".into(),
-        format!("{}, {}", show(c.omega_scale), show(c.g_scale)),
-    ));
-    if let Some(t) = &c.tensile_case {
-        lines.push(("tensile case".into(), t.clone()));
-    }
-    Ok(lines)
+        (
+            "window".into(),
+            format!(
+                "{:.2} decades simulated, {:.2} measured: {covered} of {nm} points can be \
+                 fitted{}",
+                (hi / lo).log10(),
+                (measured.omega[nm - 1] / measured.omega[0]).log10(),
+                if covered < nm {
+                    " (widen the [saos] frequencies to fit them all)"
+                } else {
+                    ""
+                }
+            ),
+        ),
+    ]
 }
 
 /// Run the scene; rank 0 returns the summary's `final` figures.
@@ -1209,22 +1253,11 @@ fn report(
         None => None,
     };
     let jk = a.jackknife.as_ref();
-    let k_range = k_s_range(sol, jk);
     let report = json!({
         "objective": "rms over the measured points inside the simulated window and over G' and \
                       G'' of ln G_model(s_omega omega) - ln(s_G G_measured)",
         "max_error": MAX_ERROR,
-        "chosen": {
-            "k_s": p.k_s, "c_d": p.c_d, "phi_gel": p.phi_gel, "eta": p.eta,
-            "omega_scale": so, "g_scale": sg,
-            "omega_scale_given": c.omega_scale.is_some(), "g_scale_given": c.g_scale.is_some(),
-            "error": m.error, "score": m.error,
-            "covered": m.covered(), "points": measured.omega.len(),
-            "k_s_rel_err": jk.map(|j| j.ln_k_s),
-            "k_s_range": [k_range.0, k_range.1], "omega_scale_rel_err": jk.map(|j| j.ln_omega_scale),
-            "g_scale_rel_err": jk.map(|j| j.ln_g_scale),
-            "eta_p_micro": eta_p.map(|e| e.0), "eta_p_micro_err": eta_p.map(|e| e.1),
-        },
+        "chosen": chosen_json(c, measured, a, eta_p),
         "units": {
             "time": so,
             "micro_stress": 1.0 / sg,
@@ -1273,6 +1306,31 @@ fn report(
         "formation_particle_steps": formation_cost,
         "cost_particle_steps": saos_cost + formation_cost,
     }))
+}
+
+/// The chosen network and scales of `calibration.json`, with their uncertainties.
+fn chosen_json(
+    c: &crate::io::case::CalibrateSpec,
+    measured: &Measured,
+    a: &Analysis,
+    eta_p: Option<(f64, f64)>,
+) -> serde_json::Value {
+    let p = a.params();
+    let sol = a.best();
+    let m = &sol.best;
+    let jk = a.jackknife.as_ref();
+    let k_range = k_s_range(sol, jk);
+    json!({
+        "k_s": p.k_s, "c_d": p.c_d, "phi_gel": p.phi_gel, "eta": p.eta,
+        "omega_scale": m.ln_omega_scale.exp(), "g_scale": m.ln_g_scale.exp(),
+        "omega_scale_given": c.omega_scale.is_some(), "g_scale_given": c.g_scale.is_some(),
+        "error": m.error, "score": m.error,
+        "covered": m.covered(), "points": measured.omega.len(),
+        "k_s_rel_err": jk.map(|j| j.ln_k_s),
+        "k_s_range": [k_range.0, k_range.1], "omega_scale_rel_err": jk.map(|j| j.ln_omega_scale),
+        "g_scale_rel_err": jk.map(|j| j.ln_g_scale),
+        "eta_p_micro": eta_p.map(|e| e.0), "eta_p_micro_err": eta_p.map(|e| e.1),
+    })
 }
 
 /// Write `calibrated-tensile.toml` from the tensile case `t`.
