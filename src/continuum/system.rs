@@ -264,36 +264,52 @@ pub struct ContinuumSystem<const D: usize> {
     pi_d2: Vec<Matrix<D>>,
 }
 
+/// Refuse a periodic axis 1 (it carries the walls and the slabs) and periodic lengths below
+/// three kernel radii.
+fn check_periodic<const D: usize>(setup: &Setup<D>) -> Result<()> {
+    let h = setup.kernel.support();
+    if setup.periodic.get(1).copied().flatten().is_some() {
+        return Err(Error::numerics(
+            "continuum: axis 1 (y) carries the walls and the slabs and cannot be periodic",
+        ));
+    }
+    for (k, p) in setup.periodic.iter().enumerate() {
+        if let Some(l) = *p {
+            if l < 3.0 * h {
+                return Err(Error::numerics(format!(
+                    "continuum: periodic length {l} along axis {k} is below three kernel \
+                     radii {}",
+                    3.0 * h
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 impl<const D: usize> ContinuumSystem<D> {
     /// Distribute `particles` over the macro ranks of `comm` (every rank passes the same
     /// list), all at number density d0, and evaluate the forces once so that [`Self::limits`]
     /// is meaningful right away.
     pub fn new(particles: Particles<D>, setup: Setup<D>, comm: Comm) -> Result<Self> {
-        let h = setup.kernel.support();
-        if setup.periodic.get(1).copied().flatten().is_some() {
-            return Err(Error::numerics(
-                "continuum: axis 1 (y) carries the walls and the slabs and cannot be periodic",
-            ));
-        }
-        for (k, p) in setup.periodic.iter().enumerate() {
-            if let Some(l) = *p {
-                if l < 3.0 * h {
-                    return Err(Error::numerics(format!(
-                        "continuum: periodic length {l} along axis {k} is below three kernel \
-                         radii {}",
-                        3.0 * h
-                    )));
-                }
-            }
-        }
+        check_periodic(&setup)?;
         let (mut ylo, mut yhi) = (f64::INFINITY, f64::NEG_INFINITY);
         for (x, _, _) in &particles.fluid {
             ylo = ylo.min(x[1]);
             yhi = yhi.max(x[1]);
         }
-        let n_fluid = particles.fluid.len();
-        let n_global = n_fluid + particles.wall.len();
-        let mut s = ContinuumSystem {
+        let n_global = particles.fluid.len() + particles.wall.len();
+        let mut s = Self::empty(setup, comm, (ylo, yhi), n_global);
+        s.place(particles)?;
+        s.exchange()?;
+        s.evaluate()?;
+        Ok(s)
+    }
+
+    /// The system of `setup` with no particle yet (`n_global` to come; `static_range` the
+    /// y range decomposed when no wall is normal to y).
+    fn empty(setup: Setup<D>, comm: Comm, static_range: (f64, f64), n_global: usize) -> Self {
+        ContinuumSystem {
             pos: Vec::new(),
             vel: Vec::new(),
             mass: Vec::new(),
@@ -321,7 +337,7 @@ impl<const D: usize> ContinuumSystem<D> {
             n_owned: 0,
             n_global,
             comm,
-            static_range: (ylo, yhi),
+            static_range,
             grid: PairGrid::default(),
             mask: Vec::new(),
             remedy_r: Vec::new(),
@@ -334,9 +350,14 @@ impl<const D: usize> ContinuumSystem<D> {
             inv_density: Vec::new(),
             p_d2: Vec::new(),
             pi_d2: Vec::new(),
-        };
-        let slabs = s.slabs()?;
-        let me = s.comm.rank();
+        }
+    }
+
+    /// Take the particles of `particles` this rank's slab owns (global ids: fluid first,
+    /// then walls), at density d0, wall particles at their wall's velocity.
+    fn place(&mut self, particles: Particles<D>) -> Result<()> {
+        let slabs = self.slabs()?;
+        let me = self.comm.rank();
         let fluid = particles.fluid.into_iter().map(|(x, v, m)| (x, v, m, None));
         let wall = particles
             .wall
@@ -344,29 +365,29 @@ impl<const D: usize> ContinuumSystem<D> {
             .map(|(x, w, m)| (x, Vector::zeros(), m, Some(w)));
         for (gid, (mut x, mut v, m, w)) in fluid.chain(wall).enumerate() {
             if let Some(w) = w {
-                if w >= s.walls.len() {
+                if w >= self.walls.len() {
                     return Err(Error::numerics(format!(
                         "continuum: wall index {w} out of range"
                     )));
                 }
-                v = s.walls[w].velocity;
+                v = self.walls[w].velocity;
             }
-            s.wrap(&mut x);
+            self.wrap(&mut x);
             if slabs.owner(x[1]) == me {
-                s.push(Record {
+                self.push(Record {
                     gid: gid as u64,
                     wall: w,
                     mass: m,
                     pos: x,
                     vel: v,
-                    density: s.d0,
+                    density: self.d0,
                     polymer_stress: Matrix::<D>::zeros(),
                     broken_fraction: 0.0,
                 });
             }
         }
-        s.n_owned = s.pos.len();
-        let counts = s.comm.all_gather(&[s.n_owned as f64]);
+        self.n_owned = self.pos.len();
+        let counts = self.comm.all_gather(&[self.n_owned as f64]);
         if me == 0 && slabs.count > 1 {
             log::info!(
                 "macro decomposition: {} slab(s) along y, {:.4} thick; particles per rank {:?}",
@@ -375,9 +396,7 @@ impl<const D: usize> ContinuumSystem<D> {
                 counts.iter().map(|&c| c as usize).collect::<Vec<_>>()
             );
         }
-        s.exchange()?;
-        s.evaluate()?;
-        Ok(s)
+        Ok(())
     }
 
     fn push(&mut self, r: Record<D>) {
@@ -788,6 +807,18 @@ impl<const D: usize> ContinuumSystem<D> {
     /// Rebuild the pair list and evaluate pressures, forces, continuity rates and wall forces
     /// at the current state (owned particles; ghosts must be current).
     pub fn evaluate(&mut self) -> Result<()> {
+        // The three parts stay out of line (#[inline(never)]): inlined into one body, the pair
+        // loop compiled to ~4% more instructions (cachegrind, the Newtonian tensile film).
+        self.find_pairs()?;
+        self.particle_terms();
+        self.pair_forces();
+        self.sum_wall_forces();
+        Ok(())
+    }
+
+    /// The pairs within the kernel support (agreed on by all ranks) and their kernel values.
+    #[inline(never)]
+    fn find_pairs(&mut self) -> Result<()> {
         let h = self.kernel.support();
         let n = self.pos.len();
         self.mask.clear();
@@ -817,7 +848,15 @@ impl<const D: usize> ContinuumSystem<D> {
             self.kernel_w.push(w);
             self.kernel_f.push(f);
         }
+        Ok(())
+    }
 
+    /// Per-particle terms of the pair forces (pressure, p/d^2, pi/d^2, the artificial
+    /// stress, the polymer-stress gradients of the wall extrapolation), the forces reset to
+    /// the body force and the rates to zero.
+    #[inline(never)]
+    fn particle_terms(&mut self) {
+        let n = self.pos.len();
         self.p_d2.clear();
         self.pi_d2.clear();
         for i in 0..n {
@@ -850,6 +889,12 @@ impl<const D: usize> ContinuumSystem<D> {
         self.polymer_force.resize(n, Vector::<D>::zeros());
         self.density_rate.fill(0.0);
         self.polymer_stress_gradients();
+    }
+
+    /// The pair loop: pressure, polymer, friction and artificial-stress forces, continuity
+    /// rates, and the rows of the wall forces.
+    #[inline(never)]
+    fn pair_forces(&mut self) {
         self.wall_rows.clear();
         let (a, b) = (self.friction.a, self.friction.b);
         for k in 0..self.pairs.len() {
@@ -887,7 +932,7 @@ impl<const D: usize> ContinuumSystem<D> {
             // (mirror).
             let rj = if self.wall[j].is_some() { i } else { j };
             let fa = match &self.artificial_stress {
-                Some(a) => a.pair_force(&self.remedy_r, i, rj, &self.kernel, r, f, &rij),
+                Some(stress) => stress.pair_force(&self.remedy_r, i, rj, &self.kernel, r, f, &rij),
                 None => Vector::<D>::zeros(),
             };
             let total = fp + fs + fv + fa;
@@ -904,8 +949,6 @@ impl<const D: usize> ContinuumSystem<D> {
                 self.wall_rows.extend((-total).iter());
             }
         }
-        self.sum_wall_forces();
-        Ok(())
     }
 
     /// Pair k as (i, j, r_ij) with the fluid particle first in a fluid–wall pair (wall–wall

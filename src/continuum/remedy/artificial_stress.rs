@@ -2,9 +2,10 @@
 //! repulsion along tensile principal directions, added as a pair force by the system's
 //! evaluation.
 //!
-//! In the notation of [`crate::continuum::system`] (number density d, F_ij = -W'(r)/r, r_ij = r_i - r_j)
-//! every particle carries the total non-viscous stress sigma_i = -p_i I + pi_i (tension
-//! positive). In its principal frame, sigma_i = Q diag(s_a) Q^T, the artificial stress is
+//! In the notation of [`crate::continuum::system`] (number density d, F_ij = -W'(r)/r,
+//! r_ij = r_i - r_j) every particle carries the total non-viscous stress
+//! sigma_i = -p_i I + pi_i (tension positive). In its principal frame,
+//! sigma_i = Q diag(s_a) Q^T, the artificial stress is
 //!
 //!   R_i = Q diag(r_a) Q^T,   r_a = -epsilon s_a / d_i^2 if s_a > 0 (tension), else 0,
 //!
