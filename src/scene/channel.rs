@@ -143,16 +143,16 @@ struct Ran {
     coupling_noise: Option<serde_json::Value>,
 }
 
-/// The components of the force on wall `k` of `walls`.
-fn wall_force<const D: usize>(walls: &[crate::geometry::Vector<D>], k: usize) -> Vec<f64> {
-    walls[k].iter().copied().collect()
+/// The components of the forces on the two walls.
+fn wall_forces<const D: usize>(f: &[crate::geometry::Vector<D>]) -> [Vec<f64>; 2] {
+    [0, 1].map(|k| f[k].iter().copied().collect())
 }
 
 /// The channel run in D dimensions.
 fn run_in<const D: usize>(p: &ChannelParams, world: &World) -> Result<Ran> {
     let r = run_channel::<D>(p, world.macro_comm())?;
     Ok(Ran {
-        wall_force: [wall_force(&r.wall_force, 0), wall_force(&r.wall_force, 1)],
+        wall_force: wall_forces(&r.wall_force),
         profiles: r.profiles,
         steps: r.steps,
         coupling: None,
@@ -229,14 +229,14 @@ fn run_coupled<const D: usize>(
         fresh: true,
     };
     let steps = drive(&mut profiles, &mut source, &p.times, pace);
-    let run = MacroRun {
-        steps: *steps.as_ref().unwrap_or(&0),
-        ..source.costs()
-    };
+    let costs = source.costs();
     let noise = source.noise_summary();
     // The workers are released at the end, also after a failure.
     coupler.finish(steps.as_ref().map(|_| ()));
-    steps?;
+    let run = MacroRun {
+        steps: steps?,
+        ..costs
+    };
     log::info!(
         "coupled channel: {} macro steps, {} coupling intervals; rank 0 wall time: macro {:.2} \
          s, micro {:.2} s, communication + waiting {:.2} s; {:.0} gradient bytes sent per \
@@ -250,7 +250,7 @@ fn run_coupled<const D: usize>(
     );
     Ok(Some(Ran {
         profiles: profiles.taken,
-        wall_force: [wall_force(&s.wall_force, 0), wall_force(&s.wall_force, 1)],
+        wall_force: wall_forces(&s.wall_force),
         steps: run.steps,
         coupling: Some(run),
         coupling_noise: Some(noise),
