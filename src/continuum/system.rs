@@ -44,12 +44,12 @@
 //! with the half-step velocity): v += dt/2 a, d += dt/2 dd/dt, x += dt v; forces and rates at
 //! the new positions; v += dt/2 a, d += dt/2 dd/dt. Walls are translated by dt v_wall.
 //!
-//! Tensile-instability remedy. [`ContinuumSystem::remedy`] (default none) adds the
-//! artificial-stress pair force of [`super::remedy`] to every non-wall–wall pair, from
+//! Tensile-instability remedy. [`ContinuumSystem::artificial_stress`] (default none) adds the
+//! pair force of [`super::remedy::artificial_stress`] to every non-wall–wall pair, from
 //! per-particle tensors R_i computed at each evaluation from the particle's own density,
 //! pressure and polymer stress (so ghosts compute their own); a wall particle mirrors the
 //! fluid particle's R_i like p/d^2. Particle shifting, the other remedy, acts between steps
-//! ([`super::remedy::Shifting`]).
+//! ([`super::remedy::shifting`]), from outside the system.
 //!
 //! Polymer-stress step limit. The polymer-stress part of the pair force is also summed per
 //! particle ([`ContinuumSystem::polymer_force`]), giving [`StepLimits::polymer`]
@@ -71,7 +71,7 @@ use super::comm::Comm;
 use super::decomp::{Record, Slabs};
 use super::gradient::{apply_correction, GradientOptions, GradientStats};
 use super::grid::{PairGrid, SKIP_TOGETHER, WANTED};
-use super::remedy::Remedy;
+use super::remedy::ArtificialStress;
 use crate::geometry::{Matrix, Vector};
 use crate::sdpd::eos::Tait;
 use crate::sdpd::kernel::{AnyKernel, Kernel};
@@ -229,8 +229,8 @@ pub struct ContinuumSystem<const D: usize> {
     pub beta_max: f64,
     /// Time [time].
     pub time: f64,
-    /// Tensile-instability remedy (see [`super::remedy`]; default none).
-    pub remedy: Remedy,
+    /// Monaghan's artificial stress, the remedy the evaluation applies (default none).
+    pub artificial_stress: Option<ArtificialStress>,
     /// Polymer-stress part of `force` at the last evaluation [force] (for the step limit).
     pub polymer_force: Vec<Vector<D>>,
     /// Viscosity of a polymer stress that is itself Newtonian, pi = eta_p (L + L^T), added to
@@ -264,36 +264,52 @@ pub struct ContinuumSystem<const D: usize> {
     pi_d2: Vec<Matrix<D>>,
 }
 
+/// Refuse a periodic axis 1 (it carries the walls and the slabs) and periodic lengths below
+/// three kernel radii.
+fn check_periodic<const D: usize>(setup: &Setup<D>) -> Result<()> {
+    let h = setup.kernel.support();
+    if setup.periodic.get(1).copied().flatten().is_some() {
+        return Err(Error::numerics(
+            "continuum: axis 1 (y) carries the walls and the slabs and cannot be periodic",
+        ));
+    }
+    for (k, p) in setup.periodic.iter().enumerate() {
+        if let Some(l) = *p {
+            if l < 3.0 * h {
+                return Err(Error::numerics(format!(
+                    "continuum: periodic length {l} along axis {k} is below three kernel \
+                     radii {}",
+                    3.0 * h
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 impl<const D: usize> ContinuumSystem<D> {
     /// Distribute `particles` over the macro ranks of `comm` (every rank passes the same
     /// list), all at number density d0, and evaluate the forces once so that [`Self::limits`]
     /// is meaningful right away.
     pub fn new(particles: Particles<D>, setup: Setup<D>, comm: Comm) -> Result<Self> {
-        let h = setup.kernel.support();
-        if setup.periodic.get(1).copied().flatten().is_some() {
-            return Err(Error::numerics(
-                "continuum: axis 1 (y) carries the walls and the slabs and cannot be periodic",
-            ));
-        }
-        for (k, p) in setup.periodic.iter().enumerate() {
-            if let Some(l) = *p {
-                if l < 3.0 * h {
-                    return Err(Error::numerics(format!(
-                        "continuum: periodic length {l} along axis {k} is below three kernel \
-                         radii {}",
-                        3.0 * h
-                    )));
-                }
-            }
-        }
+        check_periodic(&setup)?;
         let (mut ylo, mut yhi) = (f64::INFINITY, f64::NEG_INFINITY);
         for (x, _, _) in &particles.fluid {
             ylo = ylo.min(x[1]);
             yhi = yhi.max(x[1]);
         }
-        let n_fluid = particles.fluid.len();
-        let n_global = n_fluid + particles.wall.len();
-        let mut s = ContinuumSystem {
+        let n_global = particles.fluid.len() + particles.wall.len();
+        let mut s = Self::empty(setup, comm, (ylo, yhi), n_global);
+        s.place(particles)?;
+        s.exchange()?;
+        s.evaluate()?;
+        Ok(s)
+    }
+
+    /// The system of `setup` with no particle yet (`n_global` to come; `static_range` the
+    /// y range decomposed when no wall is normal to y).
+    fn empty(setup: Setup<D>, comm: Comm, static_range: (f64, f64), n_global: usize) -> Self {
+        ContinuumSystem {
             pos: Vec::new(),
             vel: Vec::new(),
             mass: Vec::new(),
@@ -311,7 +327,7 @@ impl<const D: usize> ContinuumSystem<D> {
             d0: setup.d0,
             beta_max: 4.0,
             time: 0.0,
-            remedy: Remedy::None,
+            artificial_stress: None,
             polymer_force: Vec::new(),
             polymer_viscosity: 0.0,
             friction: Friction::new(D, setup.material.eta, setup.material.zeta),
@@ -321,7 +337,7 @@ impl<const D: usize> ContinuumSystem<D> {
             n_owned: 0,
             n_global,
             comm,
-            static_range: (ylo, yhi),
+            static_range,
             grid: PairGrid::default(),
             mask: Vec::new(),
             remedy_r: Vec::new(),
@@ -334,9 +350,14 @@ impl<const D: usize> ContinuumSystem<D> {
             inv_density: Vec::new(),
             p_d2: Vec::new(),
             pi_d2: Vec::new(),
-        };
-        let slabs = s.slabs()?;
-        let me = s.comm.rank();
+        }
+    }
+
+    /// Take the particles of `particles` this rank's slab owns (global ids: fluid first,
+    /// then walls), at density d0, wall particles at their wall's velocity.
+    fn place(&mut self, particles: Particles<D>) -> Result<()> {
+        let slabs = self.slabs()?;
+        let me = self.comm.rank();
         let fluid = particles.fluid.into_iter().map(|(x, v, m)| (x, v, m, None));
         let wall = particles
             .wall
@@ -344,29 +365,29 @@ impl<const D: usize> ContinuumSystem<D> {
             .map(|(x, w, m)| (x, Vector::zeros(), m, Some(w)));
         for (gid, (mut x, mut v, m, w)) in fluid.chain(wall).enumerate() {
             if let Some(w) = w {
-                if w >= s.walls.len() {
+                if w >= self.walls.len() {
                     return Err(Error::numerics(format!(
                         "continuum: wall index {w} out of range"
                     )));
                 }
-                v = s.walls[w].velocity;
+                v = self.walls[w].velocity;
             }
-            s.wrap(&mut x);
+            self.wrap(&mut x);
             if slabs.owner(x[1]) == me {
-                s.push(Record {
+                self.push(Record {
                     gid: gid as u64,
                     wall: w,
                     mass: m,
                     pos: x,
                     vel: v,
-                    density: s.d0,
+                    density: self.d0,
                     polymer_stress: Matrix::<D>::zeros(),
                     broken_fraction: 0.0,
                 });
             }
         }
-        s.n_owned = s.pos.len();
-        let counts = s.comm.all_gather(&[s.n_owned as f64]);
+        self.n_owned = self.pos.len();
+        let counts = self.comm.all_gather(&[self.n_owned as f64]);
         if me == 0 && slabs.count > 1 {
             log::info!(
                 "macro decomposition: {} slab(s) along y, {:.4} thick; particles per rank {:?}",
@@ -375,9 +396,7 @@ impl<const D: usize> ContinuumSystem<D> {
                 counts.iter().map(|&c| c as usize).collect::<Vec<_>>()
             );
         }
-        s.exchange()?;
-        s.evaluate()?;
-        Ok(s)
+        Ok(())
     }
 
     fn push(&mut self, r: Record<D>) {
@@ -595,24 +614,33 @@ impl<const D: usize> ContinuumSystem<D> {
         }))
     }
 
-    /// Step until `time` is reached exactly, each step `safety` times the smallest limit (the
-    /// last one shortened to land on `time`, a sliver within 1e-9 of a step absorbed).
-    /// Returns the steps taken.
+    /// One step towards `stop`, the one rule for reaching a target time: `safety` times the
+    /// smallest limit, except that the last two steps before `stop` split what remains
+    /// evenly (no sliver step at the end) and the time lands exactly on `stop` once within
+    /// rounding of it. Returns the step taken.
+    pub fn step_toward(&mut self, stop: f64, safety: f64) -> Result<f64> {
+        let remaining = stop - self.time;
+        let dt = safety * self.limits().min().0;
+        let dt = if remaining <= dt {
+            remaining
+        } else if remaining < 2.0 * dt {
+            0.5 * remaining
+        } else {
+            dt
+        };
+        self.step(dt)?;
+        if (stop - self.time).abs() <= 1e-12 * stop.max(1.0) {
+            self.time = stop;
+        }
+        Ok(dt)
+    }
+
+    /// Step until `time` is reached exactly ([`Self::step_toward`]). Returns the steps taken.
     pub fn advance_to(&mut self, time: f64, safety: f64) -> Result<u64> {
         let mut steps = 0;
         while self.time < time {
-            let dt = (safety * self.limits().min().0).min(time - self.time);
-            let remaining = time - self.time;
-            let dt = if remaining - dt < 1e-9 * dt {
-                remaining
-            } else {
-                dt
-            };
-            self.step(dt)?;
+            self.step_toward(time, safety)?;
             steps += 1;
-            if (time - self.time).abs() < 1e-12 * time.abs().max(1.0) {
-                self.time = time;
-            }
         }
         Ok(steps)
     }
@@ -779,6 +807,18 @@ impl<const D: usize> ContinuumSystem<D> {
     /// Rebuild the pair list and evaluate pressures, forces, continuity rates and wall forces
     /// at the current state (owned particles; ghosts must be current).
     pub fn evaluate(&mut self) -> Result<()> {
+        // The three parts stay out of line (#[inline(never)]): inlined into one body, the pair
+        // loop compiled to ~4% more instructions (cachegrind, the Newtonian tensile film).
+        self.find_pairs()?;
+        self.particle_terms();
+        self.pair_forces();
+        self.sum_wall_forces();
+        Ok(())
+    }
+
+    /// The pairs within the kernel support (agreed on by all ranks) and their kernel values.
+    #[inline(never)]
+    fn find_pairs(&mut self) -> Result<()> {
         let h = self.kernel.support();
         let n = self.pos.len();
         self.mask.clear();
@@ -808,7 +848,15 @@ impl<const D: usize> ContinuumSystem<D> {
             self.kernel_w.push(w);
             self.kernel_f.push(f);
         }
+        Ok(())
+    }
 
+    /// Per-particle terms of the pair forces (pressure, p/d^2, pi/d^2, the artificial
+    /// stress, the polymer-stress gradients of the wall extrapolation), the forces reset to
+    /// the body force and the rates to zero.
+    #[inline(never)]
+    fn particle_terms(&mut self) {
+        let n = self.pos.len();
         self.p_d2.clear();
         self.pi_d2.clear();
         for i in 0..n {
@@ -820,14 +868,17 @@ impl<const D: usize> ContinuumSystem<D> {
             self.p_d2.push(self.pressure[i] / d2);
             self.pi_d2.push(self.polymer_stress[i] / d2);
         }
-        // Tensile-instability remedy (remedy.rs): per-particle artificial stresses R_i from
-        // each particle's own density, pressure and polymer stress.
-        self.remedy.particle_terms(
-            &self.density,
-            &self.pressure,
-            &self.polymer_stress,
-            &mut self.remedy_r,
-        );
+        // Artificial stress: per-particle tensors R_i from each particle's own density,
+        // pressure and polymer stress.
+        match &self.artificial_stress {
+            Some(a) => a.particle_terms(
+                &self.density,
+                &self.pressure,
+                &self.polymer_stress,
+                &mut self.remedy_r,
+            ),
+            None => self.remedy_r.clear(),
+        }
         for i in 0..n {
             self.force[i] = match self.wall[i] {
                 None => self.body * self.mass[i],
@@ -838,6 +889,12 @@ impl<const D: usize> ContinuumSystem<D> {
         self.polymer_force.resize(n, Vector::<D>::zeros());
         self.density_rate.fill(0.0);
         self.polymer_stress_gradients();
+    }
+
+    /// The pair loop: pressure, polymer, friction and artificial-stress forces, continuity
+    /// rates, and the rows of the wall forces.
+    #[inline(never)]
+    fn pair_forces(&mut self) {
         self.wall_rows.clear();
         let (a, b) = (self.friction.a, self.friction.b);
         for k in 0..self.pairs.len() {
@@ -871,12 +928,13 @@ impl<const D: usize> ContinuumSystem<D> {
             let fs = (self.pi_d2[i] + pij) * rij * (-f);
             let w = f / (self.density[i] * self.density[j]);
             let fv = (vij * a + e * (b * e.dot(&vij))) * (-w);
-            // Tensile-instability remedy (remedy.rs): artificial-stress pair force, zero for
-            // `Remedy::None`; a wall particle takes the fluid particle's R_i (mirror).
+            // Artificial-stress pair force; a wall particle takes the fluid particle's R_i
+            // (mirror).
             let rj = if self.wall[j].is_some() { i } else { j };
-            let fa = self
-                .remedy
-                .pair_force(&self.remedy_r, i, rj, &self.kernel, r, f, &rij);
+            let fa = match &self.artificial_stress {
+                Some(stress) => stress.pair_force(&self.remedy_r, i, rj, &self.kernel, r, f, &rij),
+                None => Vector::<D>::zeros(),
+            };
             let total = fp + fs + fv + fa;
             self.force[i] += total;
             self.force[j] -= total;
@@ -891,8 +949,6 @@ impl<const D: usize> ContinuumSystem<D> {
                 self.wall_rows.extend((-total).iter());
             }
         }
-        self.sum_wall_forces();
-        Ok(())
     }
 
     /// Pair k as (i, j, r_ij) with the fluid particle first in a fluid–wall pair (wall–wall
