@@ -79,13 +79,15 @@ pub struct Record<const D: usize> {
     pub density: f64,
     /// Polymer stress [pressure].
     pub polymer_stress: Matrix<D>,
+    /// Solvent stress in stress form [pressure] (see `ContinuumSystem::solvent_viscosity`).
+    pub solvent_stress: Matrix<D>,
     /// Broken-bond fraction of the particle's micro simulation (0 without one).
     pub broken_fraction: f64,
 }
 
 impl<const D: usize> Record<D> {
     /// Number of f64 in a packed record.
-    pub const LEN: usize = 5 + 2 * D + D * D;
+    pub const LEN: usize = 5 + 2 * D + 2 * D * D;
 
     /// Append the packed record to `buf` (ids below 2^53 are exact in an f64).
     pub fn pack(&self, buf: &mut Vec<f64>) {
@@ -96,6 +98,7 @@ impl<const D: usize> Record<D> {
         buf.extend(self.pos.iter());
         buf.extend(self.vel.iter());
         buf.extend(self.polymer_stress.iter());
+        buf.extend(self.solvent_stress.iter());
         buf.push(self.broken_fraction);
     }
 
@@ -118,7 +121,10 @@ impl<const D: usize> Record<D> {
                     polymer_stress: Matrix::<D>::from_column_slice(
                         &c[4 + 2 * D..4 + 2 * D + D * D],
                     ),
-                    broken_fraction: c[4 + 2 * D + D * D],
+                    solvent_stress: Matrix::<D>::from_column_slice(
+                        &c[4 + 2 * D + D * D..4 + 2 * D + 2 * D * D],
+                    ),
+                    broken_fraction: c[4 + 2 * D + 2 * D * D],
                 }
             })
             .collect()
@@ -139,6 +145,7 @@ mod tests {
             vel: Vector::<3>::new(0.1, 0.2, -0.3),
             density: 1.7,
             polymer_stress: Matrix::<3>::from_fn(|a, b| (a * 3 + b) as f64 - 4.0),
+            solvent_stress: Matrix::<3>::from_fn(|a, b| (a + 2 * b) as f64 * 0.5),
             broken_fraction: 0.25,
         };
         let mut buf = Vec::new();

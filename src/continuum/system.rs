@@ -205,6 +205,9 @@ pub struct ContinuumSystem<const D: usize> {
     pub pressure: Vec<f64>,
     /// Polymeric stress pi per particle [pressure] (zero for walls).
     pub polymer_stress: Vec<Matrix<D>>,
+    /// Solvent stress in stress form, [`Self::solvent_viscosity`] (L + L^T) of the corrected
+    /// velocity gradient, per particle [pressure] (zero for walls and without it).
+    pub solvent_stress: Vec<Matrix<D>>,
     /// Broken-bond fraction of each particle's micro simulation (zero for walls and without
     /// micro simulations).
     pub broken_fraction: Vec<f64>,
@@ -236,6 +239,11 @@ pub struct ContinuumSystem<const D: usize> {
     /// Viscosity of a polymer stress that is itself Newtonian, pi = eta_p (L + L^T), added to
     /// eta in the viscous step limit (0 otherwise) [viscosity].
     pub polymer_viscosity: f64,
+    /// The share of the solvent viscosity carried in stress form [viscosity]: the pair
+    /// friction's traction at a free surface is about two thirds of the Newtonian one, the
+    /// stress form's is the Newtonian one (README, "Physics notes"). Set by the builder, kept
+    /// up to date by [`Self::update_solvent_stress`] after every step; 0: all friction.
+    pub solvent_viscosity: f64,
     material: Material,
     friction: Friction,
     kernel: AnyKernel,
@@ -262,6 +270,8 @@ pub struct ContinuumSystem<const D: usize> {
     inv_density: Vec<f64>,
     p_d2: Vec<f64>,
     pi_d2: Vec<Matrix<D>>,
+    /// Scratch: the stress each evaluation applies, polymer plus solvent stress form.
+    stress: Vec<Matrix<D>>,
 }
 
 /// Refuse a periodic axis 1 (it carries the walls and the slabs) and periodic lengths below
@@ -316,6 +326,7 @@ impl<const D: usize> ContinuumSystem<D> {
             density: Vec::new(),
             pressure: Vec::new(),
             polymer_stress: Vec::new(),
+            solvent_stress: Vec::new(),
             broken_fraction: Vec::new(),
             wall: Vec::new(),
             gid: Vec::new(),
@@ -330,6 +341,7 @@ impl<const D: usize> ContinuumSystem<D> {
             artificial_stress: None,
             polymer_force: Vec::new(),
             polymer_viscosity: 0.0,
+            solvent_viscosity: 0.0,
             friction: Friction::new(D, setup.material.eta, setup.material.zeta),
             material: setup.material,
             kernel: setup.kernel,
@@ -350,6 +362,7 @@ impl<const D: usize> ContinuumSystem<D> {
             inv_density: Vec::new(),
             p_d2: Vec::new(),
             pi_d2: Vec::new(),
+            stress: Vec::new(),
         }
     }
 
@@ -382,6 +395,7 @@ impl<const D: usize> ContinuumSystem<D> {
                     vel: v,
                     density: self.d0,
                     polymer_stress: Matrix::<D>::zeros(),
+                    solvent_stress: Matrix::<D>::zeros(),
                     broken_fraction: 0.0,
                 });
             }
@@ -406,6 +420,7 @@ impl<const D: usize> ContinuumSystem<D> {
         self.density.push(r.density);
         self.pressure.push(0.0);
         self.polymer_stress.push(r.polymer_stress);
+        self.solvent_stress.push(r.solvent_stress);
         self.broken_fraction.push(r.broken_fraction);
         self.wall.push(r.wall);
         self.gid.push(r.gid);
@@ -422,6 +437,7 @@ impl<const D: usize> ContinuumSystem<D> {
             vel: self.vel[i],
             density: self.density[i],
             polymer_stress: self.polymer_stress[i],
+            solvent_stress: self.solvent_stress[i],
             broken_fraction: self.broken_fraction[i],
         }
     }
@@ -434,6 +450,7 @@ impl<const D: usize> ContinuumSystem<D> {
         self.density[to] = self.density[from];
         self.pressure[to] = self.pressure[from];
         self.polymer_stress[to] = self.polymer_stress[from];
+        self.solvent_stress[to] = self.solvent_stress[from];
         self.broken_fraction[to] = self.broken_fraction[from];
         self.wall[to] = self.wall[from];
         self.gid[to] = self.gid[from];
@@ -448,6 +465,7 @@ impl<const D: usize> ContinuumSystem<D> {
         self.density.truncate(n);
         self.pressure.truncate(n);
         self.polymer_stress.truncate(n);
+        self.solvent_stress.truncate(n);
         self.broken_fraction.truncate(n);
         self.wall.truncate(n);
         self.gid.truncate(n);
@@ -558,7 +576,8 @@ impl<const D: usize> ContinuumSystem<D> {
         }
         self.comm.max(&mut m);
         let [vmax, amax, pmax] = m;
-        let visc = (self.material.eta + self.polymer_viscosity).max(self.material.zeta);
+        let visc = (self.material.eta + self.polymer_viscosity + self.solvent_viscosity)
+            .max(self.material.zeta);
         StepLimits {
             cfl: 0.125 * h / (self.material.eos.c + vmax),
             viscous: 0.03125 * h * h * self.material.eos.rho0 / visc,
@@ -632,6 +651,7 @@ impl<const D: usize> ContinuumSystem<D> {
         if (stop - self.time).abs() <= 1e-12 * stop.max(1.0) {
             self.time = stop;
         }
+        self.update_solvent_stress();
         Ok(dt)
     }
 
@@ -859,6 +879,13 @@ impl<const D: usize> ContinuumSystem<D> {
         let n = self.pos.len();
         self.p_d2.clear();
         self.pi_d2.clear();
+        self.stress.clear();
+        if self.solvent_viscosity == 0.0 {
+            self.stress.extend_from_slice(&self.polymer_stress);
+        } else {
+            let both = self.polymer_stress.iter().zip(&self.solvent_stress);
+            self.stress.extend(both.map(|(p, s)| p + s));
+        }
         for i in 0..n {
             if self.wall[i].is_some() {
                 self.density[i] = self.d0;
@@ -866,15 +893,15 @@ impl<const D: usize> ContinuumSystem<D> {
             self.pressure[i] = self.material.eos.pressure(self.mass[i] * self.density[i]);
             let d2 = self.density[i] * self.density[i];
             self.p_d2.push(self.pressure[i] / d2);
-            self.pi_d2.push(self.polymer_stress[i] / d2);
+            self.pi_d2.push(self.stress[i] / d2);
         }
         // Artificial stress: per-particle tensors R_i from each particle's own density,
-        // pressure and polymer stress.
+        // pressure and polymer (and solvent) stress.
         match &self.artificial_stress {
             Some(a) => a.particle_terms(
                 &self.density,
                 &self.pressure,
-                &self.polymer_stress,
+                &self.stress,
                 &mut self.remedy_r,
             ),
             None => self.remedy_r.clear(),
@@ -917,7 +944,7 @@ impl<const D: usize> ContinuumSystem<D> {
             let (pj, pij) = match self.wall[j] {
                 None => (self.p_d2[j], self.pi_d2[j]),
                 Some(_) => {
-                    let mut pi = self.polymer_stress[i];
+                    let mut pi = self.stress[i];
                     for (q, g) in self.grad_pi[i].iter().enumerate() {
                         pi -= g * rij[q];
                     }
@@ -978,6 +1005,25 @@ impl<const D: usize> ContinuumSystem<D> {
                 (self.vel[i] - wall.velocity) * beta
             }
         }
+    }
+
+    /// Recompute the stress-form solvent stress [`Self::solvent_viscosity`] (L + L^T) of the
+    /// owned fluid particles from the corrected velocity gradient (no-op at 0): after every
+    /// step, so the next step's force uses it (a one-step lag, first order in dt like the
+    /// coupling's stress hold). Returns the particles whose gradient fell back to the plain
+    /// one. Collective.
+    pub fn update_solvent_stress(&mut self) -> usize {
+        let eta = self.solvent_viscosity;
+        if eta == 0.0 {
+            return 0;
+        }
+        let (grad, stats) = self.velocity_gradients(&GradientOptions::default());
+        for i in 0..self.n_owned {
+            if self.wall[i].is_none() {
+                self.solvent_stress[i] = (grad[i] + grad[i].transpose()) * eta;
+            }
+        }
+        stats.fallbacks
     }
 
     /// Velocity gradient L_ab = dv_a/dx_b of every owned fluid particle (zero for wall
@@ -1057,7 +1103,7 @@ impl<const D: usize> ContinuumSystem<D> {
         self.grad_pi.clear();
         self.grad_pi.resize(n, [Matrix::<D>::zeros(); D]);
         let zero = Matrix::<D>::zeros();
-        if self.polymer_stress.iter().all(|p| *p == zero) {
+        if self.stress.iter().all(|p| *p == zero) {
             return;
         }
         let mut moment = vec![zero; n];
@@ -1070,7 +1116,7 @@ impl<const D: usize> ContinuumSystem<D> {
                 continue;
             }
             let fr = self.pairs.rij[k] * self.kernel_f[k];
-            let dpi = self.polymer_stress[i] - self.polymer_stress[j];
+            let dpi = self.stress[i] - self.stress[j];
             let m = self.pairs.rij[k] * fr.transpose();
             for (a, b) in [(i, j), (j, i)] {
                 if a < self.n_owned {

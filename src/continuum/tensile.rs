@@ -91,8 +91,12 @@ pub struct TensileParams {
     pub h_factor: f64,
     /// Kernel kind.
     pub kernel: KernelKind,
-    /// Shear viscosity eta [viscosity].
+    /// Shear viscosity eta of the solvent [viscosity].
     pub eta: f64,
+    /// Share of eta carried by the SPH pair friction, in (0, 1]; the rest is the stress form
+    /// (1 - share) eta (L + L^T) of the corrected velocity gradient
+    /// ([`ContinuumSystem::solvent_viscosity`]), whose free-surface traction is Newtonian.
+    pub friction_share: f64,
     /// Bulk viscosity zeta [viscosity].
     pub zeta: f64,
     /// Constant polymer viscosity eta_p: pi = eta_p (L + L^T) (0: no polymer stress).
@@ -147,6 +151,7 @@ impl Default for TensileParams {
             h_factor: 3.0,
             kernel: KernelKind::WendlandC2,
             eta: 1.0,
+            friction_share: 1.0,
             zeta: 0.0,
             eta_p: 0.0,
             eta_p_other: 0.0,
@@ -322,7 +327,7 @@ pub fn build<const D: usize>(p: &TensileParams, comm: Comm) -> Result<Film<D>> {
             rho0: p.rho0,
             p_background: p.p_background,
         },
-        eta: p.eta,
+        eta: p.eta * p.friction_share,
         zeta: p.zeta,
     };
     let kernel = AnyKernel::new(p.kernel, D, h);
@@ -342,7 +347,13 @@ pub fn build<const D: usize>(p: &TensileParams, comm: Comm) -> Result<Film<D>> {
     let shifting = (p.remedy == RemedyChoice::Shifting)
         .then(|| Shifting::new(p.shift_coefficient, &kernel, dx));
     system.polymer_viscosity = p.eta_p;
+    system.solvent_viscosity = p.eta * (1.0 - p.friction_share);
     system.evaluate()?;
+    if system.solvent_viscosity > 0.0 {
+        // A film started in extension carries its solvent stress from the first step.
+        system.update_solvent_stress();
+        system.evaluate()?;
+    }
     let slice = if ny % 2 == 0 {
         [ny / 2 - 2, ny / 2 + 1]
     } else {
