@@ -165,6 +165,7 @@ fn full_case() -> Case {
             h_factor: 3.0,
             pull_speed: 0.2,
             start: StartKind::Extension,
+            friction_share: 0.2,
             eta_p: 0.5,
             wall_layers: 4,
             remedy: RemedyKind::ArtificialStress,

@@ -27,6 +27,8 @@ fn params(remedy: RemedyChoice, final_strain: f64) -> TensileParams {
         length: 4.0,
         nx: 10,
         eta: 0.1,
+        // The friction is already a tenth of the viscosity (the stress form is eta_p).
+        friction_share: 1.0,
         eta_p: 0.9,
         rho0: 1.0,
         c: 10.0,
@@ -215,8 +217,54 @@ fn the_stress_gradient_and_viscous_limits_include_the_polymer_stress() {
     );
 }
 
-/// The film with all its viscosity in the pair friction (eta = 1, no polymer stress), as the
-/// PSA films' solvent (macro.eta = 100) is. The a-term friction's stress is (a/2) L, not
+/// A solvent-only film (eta = 1, no polymer stress) with the default friction share: 90% of
+/// its viscosity in the stress form eta (L + L^T) of the corrected gradient, whose traction
+/// at the free surfaces is the Newtonian one. It carries the planar-extension stress
+/// 4 eta (V/L)(d/d0) within 5% from strain 0.1 to 1 at two resolutions (measured 1.001-1.029
+/// at nx = 10, 0.997-1.031 at nx = 20) and necks as an incompressible film does.
+#[test]
+fn a_solvent_only_film_carries_the_newtonian_stress_at_two_resolutions() {
+    for nx in [10, 20] {
+        let p = TensileParams {
+            eta: 1.0,
+            eta_p: 0.0,
+            nx,
+            friction_share: lhmm::continuum::tensile::FRICTION_SHARE,
+            sample_strain: 0.05,
+            ..params(RemedyChoice::Shifting, 1.0)
+        };
+        // The stress form's viscosity is in the viscous step limit: eta in all.
+        let film = build::<2>(&p, Comm::single()).unwrap();
+        let h = 3.0 * p.width / nx as f64;
+        let viscous = 0.03125 * h * h * p.rho0 / p.eta;
+        assert!((film.system.limits().viscous - viscous).abs() < 1e-12 * viscous);
+        let r = run(&p).expect("run to strain 1");
+        let ratios: Vec<f64> = r
+            .samples
+            .iter()
+            .filter(|s| s.strain >= 0.1 - 1e-9)
+            .map(|s| s.stress / s.stress_estimate)
+            .collect();
+        let (lo, hi) = ratios
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+        eprintln!("nx = {nx}: stress / estimate from strain 0.1 to 1: {lo:.3} - {hi:.3}");
+        assert!(ratios.len() >= 18, "{} samples", ratios.len());
+        assert!(lo > 0.95 && hi < 1.05, "nx = {nx}: ratio {lo} - {hi}");
+        let (neck, at) = worst(
+            &r.samples,
+            |_| true,
+            |s| s.width_ratio * s.mid_stretch - 1.0,
+        );
+        assert!(
+            neck < 0.05,
+            "nx = {nx}: necking off 1/lambda_mid by {neck} at strain {at}"
+        );
+    }
+}
+
+/// The film with all its viscosity in the pair friction (eta = 1, no polymer stress,
+/// tensile.friction_share = 1), as the PSA films' solvent (macro.eta = 100) was. The a-term friction's stress is (a/2) L, not
 /// 2 eta D: inside the film the two have the same divergence, but the free surfaces see
 /// less traction, and the film carries about two thirds of the Newtonian planar-extension
 /// stress while necking as incompressibly as the stress-form film (README, "Physics notes").
@@ -226,6 +274,7 @@ fn the_stress_gradient_and_viscous_limits_include_the_polymer_stress() {
 fn a_film_whose_viscosity_is_all_pair_friction_carries_two_thirds_of_the_newtonian_stress() {
     let p = TensileParams {
         eta: 1.0,
+        friction_share: 1.0,
         eta_p: 0.0,
         sample_strain: 0.05,
         ..params(RemedyChoice::Shifting, 1.0)

@@ -78,6 +78,12 @@ pub enum RemedyChoice {
     Shifting,
 }
 
+/// The share of the solvent viscosity a film carries in the SPH pair friction unless told
+/// otherwise (`tensile.friction_share`). A solvent-only film carries the planar-extension
+/// stress within 3% at nx = 10 and 20 with it (0.62-0.72 with all friction); 0.01 still runs
+/// stably but its stress scatters by 4-5%, so a tenth is kept as pair damping.
+pub const FRICTION_SHARE: f64 = 0.1;
+
 /// Parameters of a tensile run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TensileParams {
@@ -151,7 +157,7 @@ impl Default for TensileParams {
             h_factor: 3.0,
             kernel: KernelKind::WendlandC2,
             eta: 1.0,
-            friction_share: 1.0,
+            friction_share: FRICTION_SHARE,
             zeta: 0.0,
             eta_p: 0.0,
             eta_p_other: 0.0,

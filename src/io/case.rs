@@ -517,6 +517,13 @@ pub struct TensileSpec {
     /// homogeneous extension V/L0 at constant volume, no start-up transient).
     #[serde(default = "default_start")]
     pub start: StartKind,
+    /// Share of the film's solvent viscosity eta (macro.eta, else sdpd.eta) carried by the
+    /// SPH pair friction; the rest is the stress form (1 - share) eta (L + L^T) of the
+    /// corrected velocity gradient, whose traction at a free surface is the Newtonian one
+    /// (the friction's is about two thirds of it). 1: all friction, as in the paper.
+    #[serde(default = "default_friction_share")]
+    #[key(range = "(0, 1]")]
+    pub friction_share: f64,
     /// Constant polymer viscosity eta_p, polymer stress eta_p (L + L^T) from the corrected
     /// velocity gradient [viscosity]; 0: no polymer stress.
     #[serde(default)]
@@ -1133,6 +1140,9 @@ fn default_gauge() -> f64 {
 }
 fn default_tensile_nx() -> usize {
     10
+}
+fn default_friction_share() -> f64 {
+    crate::continuum::tensile::FRICTION_SHARE
 }
 fn default_h_factor() -> f64 {
     3.0

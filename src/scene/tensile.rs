@@ -48,6 +48,7 @@ pub fn params(case: &Case) -> Result<TensileParams> {
         h_factor: t.h_factor,
         kernel: sd.kernel,
         eta: sd.eta,
+        friction_share: t.friction_share,
         zeta: sd.zeta,
         eta_p: t.eta_p,
         eta_p_other: if case.is_coupled() {
@@ -640,15 +641,16 @@ fn one(
     Ok(v)
 }
 
-/// Warn when most of the film's viscosity is the SPH pair friction, whose stress at a free
-/// surface is not the Newtonian one.
+/// Warn when most of the film's viscosity is the SPH pair friction, whose traction at a free
+/// surface is about two thirds of the Newtonian one.
 fn warn_pair_friction(case: &Case, p: &TensileParams) {
     let eta_p = if case.is_coupled() {
         case.macro_polymer_viscosity().unwrap_or(f64::INFINITY)
     } else {
         p.eta_p
     };
-    if p.eta <= eta_p {
+    let friction = p.friction_share * p.eta;
+    if friction <= eta_p + p.eta - friction {
         return;
     }
     // The film's medium is [macro] when the case has one, else [sdpd].
@@ -658,11 +660,14 @@ fn warn_pair_friction(case: &Case, p: &TensileParams) {
         "sdpd.eta"
     };
     log::warn!(
-        "tensile: most of the viscosity is the SPH pair friction ({key} = {} > the polymer \
-         viscosity {eta_p}); its stress at a free surface is not the Newtonian one (measured: \
-         the tensile stress 35% below 4 eta V/L with sdpd.zeta = 0), so carry the viscosity by \
-         the polymer (tensile.eta_p or the micro model)",
+        "tensile: most of the viscosity is the SPH pair friction (tensile.friction_share x \
+         {key} = {} x {} > the rest, {}); its traction at a free surface is not the Newtonian \
+         one (measured: a solvent-only film carries 0.62-0.72 of 4 eta V/L with all of it in \
+         the friction); lower tensile.friction_share (default {})",
+        p.friction_share,
         p.eta,
+        eta_p + p.eta - friction,
+        crate::continuum::tensile::FRICTION_SHARE
     );
 }
 
