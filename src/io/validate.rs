@@ -3,8 +3,8 @@
 //! typed [`Case`] value by value ([`Case::validate`]).
 
 use super::case::{
-    AdaptiveSpec, Case, DumbbellSpec, FlowSegment, MaxwellSpec, MicroSpec, ModelKind, NetworkSpec,
-    RegionModel, SaosSpec, SceneKind, SpringKind, TensileSpec,
+    AdaptiveSpec, CalibrateSpec, Case, DumbbellSpec, FlowSegment, MaxwellSpec, MicroSpec,
+    ModelKind, NetworkSpec, RegionModel, SaosSpec, SceneKind, SpringKind, TensileSpec,
 };
 use super::reference;
 use crate::keys::KeyType;
@@ -705,41 +705,28 @@ impl Case {
     /// Which tables each scene needs or refuses.
     fn validate_scene(&self) -> Result<()> {
         let scene = self.scene.name();
-        if self.saos.is_some() && !matches!(self.scene, SceneKind::Saos | SceneKind::Calibrate) {
-            return Err(Error::case(
+        // Tables that belong to other scenes.
+        let own = [
+            (
                 "saos",
-                format!(
-                    "[saos] is given but scene is `{scene}`; [saos] is only for the scenes \
-                     `saos` and `calibrate`"
-                ),
-            ));
-        }
-        if self.calibrate.is_some() && self.scene != SceneKind::Calibrate {
-            return Err(Error::case(
-                "calibrate",
-                format!(
-                    "[calibrate] is given but scene is `{scene}`; [calibrate] is only for \
-                     scene `calibrate`"
-                ),
-            ));
-        }
-        if self.channel.is_some() && self.scene != SceneKind::Channel {
-            return Err(Error::case(
-                "channel",
-                format!(
-                    "[channel] is given but scene is `{scene}`; [channel] is only for scene \
-                     `channel`"
-                ),
-            ));
-        }
-        if self.tensile.is_some() && self.scene != SceneKind::Tensile {
-            return Err(Error::case(
-                "tensile",
-                format!(
-                    "[tensile] is given but scene is `{scene}`; [tensile] is only for scene \
-                     `tensile`"
-                ),
-            ));
+                self.saos.is_some(),
+                "the scenes `saos` and `calibrate`",
+            ),
+            ("calibrate", self.calibrate.is_some(), "scene `calibrate`"),
+            ("channel", self.channel.is_some(), "scene `channel`"),
+            ("tensile", self.tensile.is_some(), "scene `tensile`"),
+        ];
+        for (table, given, scenes) in own {
+            let mine = table == scene || (table == "saos" && self.scene == SceneKind::Calibrate);
+            if given && !mine {
+                return Err(Error::case(
+                    table,
+                    format!(
+                        "[{table}] is given but scene is `{scene}`; [{table}] is only for \
+                         {scenes}"
+                    ),
+                ));
+            }
         }
         match self.scene {
             SceneKind::Tensile => {
@@ -758,32 +745,7 @@ impl Case {
                 }
                 self.validate_tensile(t)?;
             }
-            SceneKind::Channel => {
-                let c = self.channel.as_ref().ok_or_else(|| {
-                    Error::case(
-                        "channel",
-                        "scene `channel` needs a [channel] table with at least channel.times",
-                    )
-                })?;
-                if c.wall_speed == 0.0 && c.body_force == 0.0 {
-                    return Err(Error::case(
-                        "channel.wall_speed",
-                        "nothing drives the flow: give channel.wall_speed (Couette) or \
-                         channel.body_force (Poiseuille)",
-                    ));
-                }
-                if c.times.is_empty() {
-                    return Err(Error::case("channel.times", "must list at least one time"));
-                }
-                for (i, &t) in c.times.iter().enumerate() {
-                    if i > 0 && t <= c.times[i - 1] {
-                        return Err(Error::case(
-                            format!("channel.times[{i}]"),
-                            format!("times must increase: {t} after {}", c.times[i - 1]),
-                        ));
-                    }
-                }
-            }
+            SceneKind::Channel => self.validate_channel()?,
             SceneKind::Saos => {
                 if self.saos.is_none() {
                     return Err(Error::case(
@@ -831,6 +793,35 @@ impl Case {
             },
             SceneKind::Calibrate => self.validate_calibrate()?,
             SceneKind::Equilibrium | SceneKind::Shear => {}
+        }
+        Ok(())
+    }
+
+    /// [channel]: something drives the flow, sample times increasing.
+    fn validate_channel(&self) -> Result<()> {
+        let c = self.channel.as_ref().ok_or_else(|| {
+            Error::case(
+                "channel",
+                "scene `channel` needs a [channel] table with at least channel.times",
+            )
+        })?;
+        if c.wall_speed == 0.0 && c.body_force == 0.0 {
+            return Err(Error::case(
+                "channel.wall_speed",
+                "nothing drives the flow: give channel.wall_speed (Couette) or \
+                 channel.body_force (Poiseuille)",
+            ));
+        }
+        if c.times.is_empty() {
+            return Err(Error::case("channel.times", "must list at least one time"));
+        }
+        for (i, &t) in c.times.iter().enumerate() {
+            if i > 0 && t <= c.times[i - 1] {
+                return Err(Error::case(
+                    format!("channel.times[{i}]"),
+                    format!("times must increase: {t} after {}", c.times[i - 1]),
+                ));
+            }
         }
         Ok(())
     }
@@ -891,94 +882,7 @@ impl Case {
                 ),
             ));
         }
-        if c.k_s.is_empty() {
-            return Err(Error::case(
-                "calibrate.k_s",
-                "the sweep is empty: list at least 2 distinct bond strengths (each > 0), e.g. \
-                 k_s = [25.0, 50.0, 100.0]",
-            ));
-        }
-        for (i, &k) in c.k_s.iter().enumerate() {
-            if c.k_s[..i].contains(&k) {
-                return Err(Error::case(
-                    format!("calibrate.k_s[{i}]"),
-                    format!("{k} is listed twice; each K_s of the sweep once"),
-                ));
-            }
-        }
-        if c.k_s.len() < 2 {
-            return Err(Error::case(
-                "calibrate.k_s",
-                format!(
-                    "the power law G' = C K_s^a c_d^b needs at least 2 distinct K_s, got {:?}",
-                    c.k_s
-                ),
-            ));
-        }
-        if c.c_d.is_empty() {
-            return Err(Error::case(
-                "calibrate.c_d",
-                "the sweep is empty: list at least one crosslinking degree (each 1 to 12), \
-                 e.g. c_d = [2, 3, 4]",
-            ));
-        }
-        for (i, &cd) in c.c_d.iter().enumerate() {
-            let key = format!("calibrate.c_d[{i}]");
-            if c.c_d[..i].contains(&cd) {
-                return Err(Error::case(
-                    key,
-                    format!("{cd} is listed twice; each c_d of the sweep once"),
-                ));
-            }
-            if let Some(target) = net.target_bonds_per_gel {
-                if target > cd as f64 {
-                    return Err(Error::case(
-                        "micro.network.target_bonds_per_gel",
-                        format!(
-                            "must be <= every c_d of the sweep; {target} > calibrate.c_d[{i}] \
-                             = {cd} (leave it out: each sweep point then forms up to its c_d)"
-                        ),
-                    ));
-                }
-            }
-        }
-        if net.load.is_some() {
-            return Err(Error::case(
-                "micro.network.load",
-                "scene `calibrate` forms a network for every (K_s, c_d) of the sweep; `load` \
-                 (one saved set of realizations) does not apply",
-            ));
-        }
-        if let Some(phis) = &c.phi_gel {
-            if phis.is_empty() {
-                return Err(Error::case(
-                    "calibrate.phi_gel",
-                    "is empty: list the gel fractions to sweep, or leave it out to keep \
-                     micro.network.phi_gel",
-                ));
-            }
-            for (i, &p) in phis.iter().enumerate() {
-                if phis[..i].contains(&p) {
-                    let key = format!("calibrate.phi_gel[{i}]");
-                    return Err(Error::case(key, format!("{p} is listed twice")));
-                }
-            }
-        }
-        if let Some(etas) = &c.eta {
-            if etas.is_empty() {
-                return Err(Error::case(
-                    "calibrate.eta",
-                    "is empty: list the medium viscosities to sweep, or leave it out to keep \
-                     sdpd.eta",
-                ));
-            }
-            for (i, &e) in etas.iter().enumerate() {
-                if etas[..i].contains(&e) {
-                    let key = format!("calibrate.eta[{i}]");
-                    return Err(Error::case(key, format!("{e} is listed twice")));
-                }
-            }
-        }
+        validate_sweep(c, net)?;
         // The files it reads are checked by the scene's plan (scene::calibrate).
         Ok(())
     }
@@ -1255,6 +1159,100 @@ impl Case {
         }
         Ok(())
     }
+}
+
+/// The sweep of [calibrate]: at least 2 distinct K_s, c_d and the optional phi_gel, eta
+/// lists each given once, and a network formed per point (no `load`).
+fn validate_sweep(c: &CalibrateSpec, net: &NetworkSpec) -> Result<()> {
+    if c.k_s.is_empty() {
+        return Err(Error::case(
+            "calibrate.k_s",
+            "the sweep is empty: list at least 2 distinct bond strengths (each > 0), e.g. \
+             k_s = [25.0, 50.0, 100.0]",
+        ));
+    }
+    for (i, &k) in c.k_s.iter().enumerate() {
+        if c.k_s[..i].contains(&k) {
+            return Err(Error::case(
+                format!("calibrate.k_s[{i}]"),
+                format!("{k} is listed twice; each K_s of the sweep once"),
+            ));
+        }
+    }
+    if c.k_s.len() < 2 {
+        return Err(Error::case(
+            "calibrate.k_s",
+            format!(
+                "the power law G' = C K_s^a c_d^b needs at least 2 distinct K_s, got {:?}",
+                c.k_s
+            ),
+        ));
+    }
+    if c.c_d.is_empty() {
+        return Err(Error::case(
+            "calibrate.c_d",
+            "the sweep is empty: list at least one crosslinking degree (each 1 to 12), \
+             e.g. c_d = [2, 3, 4]",
+        ));
+    }
+    for (i, &cd) in c.c_d.iter().enumerate() {
+        let key = format!("calibrate.c_d[{i}]");
+        if c.c_d[..i].contains(&cd) {
+            return Err(Error::case(
+                key,
+                format!("{cd} is listed twice; each c_d of the sweep once"),
+            ));
+        }
+        if let Some(target) = net.target_bonds_per_gel {
+            if target > cd as f64 {
+                return Err(Error::case(
+                    "micro.network.target_bonds_per_gel",
+                    format!(
+                        "must be <= every c_d of the sweep; {target} > calibrate.c_d[{i}] \
+                         = {cd} (leave it out: each sweep point then forms up to its c_d)"
+                    ),
+                ));
+            }
+        }
+    }
+    if net.load.is_some() {
+        return Err(Error::case(
+            "micro.network.load",
+            "scene `calibrate` forms a network for every (K_s, c_d) of the sweep; `load` \
+             (one saved set of realizations) does not apply",
+        ));
+    }
+    if let Some(phis) = &c.phi_gel {
+        if phis.is_empty() {
+            return Err(Error::case(
+                "calibrate.phi_gel",
+                "is empty: list the gel fractions to sweep, or leave it out to keep \
+                 micro.network.phi_gel",
+            ));
+        }
+        for (i, &p) in phis.iter().enumerate() {
+            if phis[..i].contains(&p) {
+                let key = format!("calibrate.phi_gel[{i}]");
+                return Err(Error::case(key, format!("{p} is listed twice")));
+            }
+        }
+    }
+    if let Some(etas) = &c.eta {
+        if etas.is_empty() {
+            return Err(Error::case(
+                "calibrate.eta",
+                "is empty: list the medium viscosities to sweep, or leave it out to keep \
+                 sdpd.eta",
+            ));
+        }
+        for (i, &e) in etas.iter().enumerate() {
+            if etas[..i].contains(&e) {
+                let key = format!("calibrate.eta[{i}]");
+                return Err(Error::case(key, format!("{e} is listed twice")));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// [micro.maxwell]: a readable SAOS curve, or given modes, not both; the spectrum checked
