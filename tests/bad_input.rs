@@ -721,6 +721,7 @@ c = 10.0
 [tensile]
 pull_speed = 0.25
 eta_p = 0.9
+friction_share = 1.0
 "#;
 
 #[test]

@@ -239,33 +239,14 @@ fn a_solvent_only_film_carries_the_newtonian_stress_at_two_resolutions() {
         let viscous = 0.03125 * h * h * p.rho0 / p.eta;
         assert!((film.system.limits().viscous - viscous).abs() < 1e-12 * viscous);
         let r = run(&p).expect("run to strain 1");
-        let ratios: Vec<f64> = r
-            .samples
-            .iter()
-            .filter(|s| s.strain >= 0.1 - 1e-9)
-            .map(|s| s.stress / s.stress_estimate)
-            .collect();
-        let (lo, hi) = ratios
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
-        eprintln!("nx = {nx}: stress / estimate from strain 0.1 to 1: {lo:.3} - {hi:.3}");
-        assert!(ratios.len() >= 18, "{} samples", ratios.len());
+        let (lo, hi) = stress_ratio_range(&r, &format!("nx = {nx}"));
         assert!(lo > 0.95 && hi < 1.05, "nx = {nx}: ratio {lo} - {hi}");
-        let (neck, at) = worst(
-            &r.samples,
-            |_| true,
-            |s| s.width_ratio * s.mid_stretch - 1.0,
-        );
-        assert!(
-            neck < 0.05,
-            "nx = {nx}: necking off 1/lambda_mid by {neck} at strain {at}"
-        );
     }
 }
 
 /// The film with all its viscosity in the pair friction (eta = 1, no polymer stress,
-/// tensile.friction_share = 1), as the PSA films' solvent (macro.eta = 100) was. The a-term friction's stress is (a/2) L, not
-/// 2 eta D: inside the film the two have the same divergence, but the free surfaces see
+/// tensile.friction_share = 1), as the PSA films' solvent (macro.eta = 100) was. The a-term
+/// friction's stress is (a/2) L, not 2 eta D: inside the film the two have the same divergence, but the free surfaces see
 /// less traction, and the film carries about two thirds of the Newtonian planar-extension
 /// stress while necking as incompressibly as the stress-form film (README, "Physics notes").
 /// Characterised here so that a change of the macro viscous form shows: the ratio to the
@@ -280,18 +261,25 @@ fn a_film_whose_viscosity_is_all_pair_friction_carries_two_thirds_of_the_newtoni
         ..params(RemedyChoice::Shifting, 1.0)
     };
     let r = run(&p).expect("run to strain 1");
-    let window = |s: &Sample| s.strain >= 0.1 - 1e-9;
+    let (lo, hi) = stress_ratio_range(&r, "all friction");
+    assert!(lo > 0.55 && hi < 0.8, "ratio {lo} - {hi}");
+}
+
+/// The range of stress / (4 eta (V/L)(d/d0)) from strain 0.1 to the end of a run to strain
+/// 1 (at least 18 samples), after checking that the film necked as an incompressible one
+/// does (d/d0 within 5% of 1/lambda_mid).
+fn stress_ratio_range(r: &TensileRun, label: &str) -> (f64, f64) {
     let ratios: Vec<f64> = r
         .samples
         .iter()
-        .filter(|s| window(s))
+        .filter(|s| s.strain >= 0.1 - 1e-9)
         .map(|s| s.stress / s.stress_estimate)
         .collect();
+    assert!(ratios.len() >= 18, "{label}: {} samples", ratios.len());
     let (lo, hi) = ratios
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
-    eprintln!("stress / estimate from strain 0.1 to 1: {lo:.3} - {hi:.3}");
-    assert!(lo > 0.55 && hi < 0.8, "ratio {lo} - {hi}");
+    eprintln!("{label}: stress / estimate from strain 0.1 to 1: {lo:.3} - {hi:.3}");
     let (neck, at) = worst(
         &r.samples,
         |_| true,
@@ -299,6 +287,7 @@ fn a_film_whose_viscosity_is_all_pair_friction_carries_two_thirds_of_the_newtoni
     );
     assert!(
         neck < 0.05,
-        "necking off 1/lambda_mid by {neck} at strain {at}"
+        "{label}: necking off 1/lambda_mid by {neck} at strain {at}"
     );
+    (lo, hi)
 }

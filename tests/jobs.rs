@@ -154,11 +154,11 @@ fn rendered_templates_have_one_rank_per_core_and_no_placeholders() {
                 "#SBATCH --signal=TERM@300".to_string(),
                 "export OMP_NUM_THREADS=1".to_string(),
                 // Paths as the job sees them from the submission directory (here the crate
-                // root); the checking binary lies outside it, so the job runs lhmm-mpi
-                // from its PATH.
+                // root): the checking binary by its path below it, or, when it lies
+                // outside (a CARGO_TARGET_DIR elsewhere), lhmm-mpi from the job's PATH.
                 format!("CASE=\"{CASE}\""),
                 "OUT=\"runs/tensile-network\"".to_string(),
-                "BINARY=\"lhmm-mpi\"".to_string(),
+                format!("BINARY=\"{}\"", job_binary()),
                 "cd \"${SLURM_SUBMIT_DIR:-.}\"".to_string(),
                 "MODULES=\"gcc openmpi hdf5\"".to_string(),
                 "SRUN_MPI=\"\"".to_string(),
@@ -176,7 +176,9 @@ fn rendered_templates_have_one_rank_per_core_and_no_placeholders() {
                 !script.contains(BIN),
                 "{template}: the checking binary\n{script}"
             );
-            assert!(stderr.contains("runs 'lhmm-mpi' from its PATH"), "{stderr}");
+            if job_binary() == "lhmm-mpi" {
+                assert!(stderr.contains("runs 'lhmm-mpi' from its PATH"), "{stderr}");
+            }
             // The site's part: an MPI and a parallel HDF5 of the same build.
             assert!(script.contains("a parallel (MPI-enabled) HDF5 built with that same MPI"));
             assert!(script.contains("srun \"${mpi[@]}\" --cpu-bind=cores"));
@@ -1004,4 +1006,14 @@ fn ntasks_sizes_a_job_below_its_nodes_cores() {
         "{:?}",
         fake.log("launcher")
     );
+}
+
+/// The program a job rendered from the crate root runs: the checking binary's path relative
+/// to the root if it lies below it, else `lhmm-mpi` from the job's PATH.
+fn job_binary() -> String {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    match std::path::Path::new(BIN).strip_prefix(root) {
+        Ok(rel) => rel.display().to_string(),
+        Err(_) => "lhmm-mpi".to_string(),
+    }
 }

@@ -154,18 +154,13 @@ fn tensile_signatures_of_ad1_to_ad4() {
         ad3.1.broken_at_failure,
         ad3.1.broken_at_peak
     );
-    // AD3's is the only failure of a network, so the first: the others' late load losses
-    // at nx = 6 (if any) are pinch-offs of the under-resolved neck with under 1% of the
-    // bonds broken, whose strain moves with the seed and with K_s within its calibration
-    // scatter (README, "The PSA study").
+    // AD3 fails first: any other sample's load loss comes later (with the solvent in stress
+    // form, AD2's sparse network also breaks, at strain 1.45 with 74% of its bonds, and
+    // AD1 and AD4 pinch their under-resolved necks at 1.30 and 1.35; README, "The PSA
+    // study").
     for (s, other) in [("ad1", ad1), ("ad2", ad2), ("ad4", ad4)] {
-        if other.1.failure_strain.is_some() {
-            assert_eq!(
-                other.1.failure_mode,
-                Some(FailureMode::Neck),
-                "{s}: {:?}",
-                other.1
-            );
+        if let Some(f) = other.1.failure_strain {
+            assert!(f > f3, "{s} fails at {f}, before AD3 ({f3}): {:?}", other.1);
         }
     }
     eprintln!(
@@ -179,8 +174,15 @@ fn tensile_signatures_of_ad1_to_ad4() {
         "AD1 level ratio {}",
         ad1.1.level_ratio
     );
-    // AD2, liquid-like, does not fail by the rule: its load falls like a viscous film's.
-    assert_eq!(ad2.1.failure_strain, None, "AD2 flows, it does not break");
+    // AD2, liquid-like, keeps the least of its peak: its level ratio is the lowest.
+    for (s, other) in [("ad1", ad1), ("ad3", ad3), ("ad4", ad4)] {
+        assert!(
+            ad2.1.level_ratio < other.1.level_ratio,
+            "AD2's level ratio {} not below {s}'s {}",
+            ad2.1.level_ratio,
+            other.1.level_ratio
+        );
+    }
     // The width is kinematic, whatever the material: the 2D film keeps its area (at Mach
     // <= 0.1 its density changes by under 3%), so until failure each sample's mid-height
     // width d/d0 stays within the neck's shape of L0/L = 1/(1 + strain) to strain 1. This is

@@ -355,8 +355,9 @@ pub fn build<const D: usize>(p: &TensileParams, comm: Comm) -> Result<Film<D>> {
     system.polymer_viscosity = p.eta_p;
     system.solvent_viscosity = p.eta * (1.0 - p.friction_share);
     system.evaluate()?;
-    if system.solvent_viscosity > 0.0 {
-        // A film started in extension carries its solvent stress from the first step.
+    if system.solvent_viscosity > 0.0 && p.start_in_extension {
+        // A film started in extension carries its solvent stress from the first step; one
+        // at rest gets it after the first, as a constant eta_p does.
         system.update_solvent_stress();
         system.evaluate()?;
     }
