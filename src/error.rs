@@ -193,15 +193,28 @@ pub fn end_job_shared(e: Error, sync: impl FnOnce()) -> Error {
 fn print(e: &Error, rank: usize, ranks: usize) {
     match (e, ranks) {
         (Error::Relayed { .. }, _) => {}
-        (_, 1) => eprintln!("error: {e}"),
-        _ => eprintln!("error (rank {rank}): {e}"),
+        (_, 1) => say(&format!("error: {e}")),
+        _ => say(&format!("error (rank {rank}): {e}")),
     }
+}
+
+/// Write `line` and a newline to stderr in one call: `eprintln!` writes the pieces of its
+/// format one by one, and mpirun interleaved the MPI_ABORT banner of another rank between
+/// them ("error (rank " then the banner), cutting the one message a failure prints.
+pub fn say(line: &str) {
+    use std::io::Write;
+    let mut text = String::with_capacity(line.len() + 1);
+    text.push_str(line);
+    text.push('\n');
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(text.as_bytes());
+    let _ = err.flush();
 }
 
 /// End the whole job now with `e`, printed by this rank ([`Error::Relayed`] silently).
 pub fn end_job(e: &Error) -> ! {
     let Some(&(end, rank, ranks)) = END_JOB.get() else {
-        eprintln!("error: {e}");
+        say(&format!("error: {e}"));
         std::process::exit(e.exit_code())
     };
     print(e, rank, ranks);

@@ -110,9 +110,9 @@ fn end(e: &Error, world: &World) -> i32 {
     match e {
         Error::Relayed { .. } => {}
         _ if alike && rank != 0 => {}
-        Error::Case { .. } | Error::Interrupted(_) => eprintln!("error: {e}"),
-        _ if alone => eprintln!("error: {e}"),
-        _ => eprintln!("error (rank {rank}): {e}"),
+        Error::Case { .. } | Error::Interrupted(_) => lhmm::error::say(&format!("error: {e}")),
+        _ if alone => lhmm::error::say(&format!("error: {e}")),
+        _ => lhmm::error::say(&format!("error (rank {rank}): {e}")),
     }
     e.exit_code()
 }
