@@ -356,7 +356,9 @@ fn tensile_scene_writes_hdf5_snapshots_with_an_xdmf_index() {
                 "pressure",
                 "polymer_stress",
                 "kind",
-                "broken_bond_fraction"
+                "broken_bond_fraction",
+                "strain",
+                "id"
             ]
         );
         let pi = x
@@ -368,6 +370,16 @@ fn tensile_scene_writes_hdf5_snapshots_with_an_xdmf_index() {
         let file = format!("fields-{k:04}.h5");
         let strain = attr(&out, &file, "strain");
         assert!((strain - [0.0, 0.1, 0.2][k]).abs() < 1e-9, "{strain}");
+        // The same strain on every point, for ParaView's colour and threshold filters.
+        let field = read(&out, &file, "strain");
+        assert_eq!(field.len(), particles);
+        assert!(field.iter().all(|&e| e == strain), "{file}: strain field");
+        // Points in id order: the id field is 0, 1, 2, ... (the micro boxes' <id>).
+        let ids = read(&out, &file, "id");
+        assert!(
+            ids.iter().enumerate().all(|(i, &v)| v == i as f64),
+            "{file}: id field"
+        );
         assert_eq!(attr(&out, &file, "time"), x.times[k]);
         // 2D: z = 0, and the tensor's third row and column are zero.
         let pos = read(&out, &file, "positions");
@@ -407,6 +419,7 @@ fn output_fields_selects_vtk_or_both() {
     assert!(!vtk.join("fields-0000.h5").exists() && !vtk.join("fields.xdmf").exists());
     let text = std::fs::read_to_string(vtk.join("fields-0000.vtk")).unwrap();
     assert!(text.contains("SCALARS broken_bond_fraction double 1"));
+    assert!(text.contains("SCALARS strain double 1"));
     let both = run(&case, &[short[0], short[1], "output.fields=both"], "both");
     for f in ["fields-0000.vtk", "fields-0000.h5", "fields.xdmf"] {
         assert!(both.join(f).exists(), "{f} missing");

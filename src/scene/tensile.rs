@@ -477,7 +477,7 @@ impl Observer<2> for Writer<'_> {
         if self.files.is_none() {
             return Ok(());
         }
-        let a = FieldArrays::new(film, &records);
+        let a = FieldArrays::new(film, &records, s.strain);
         let mut files = Vec::new();
         if let Some(series) = self.series.as_mut() {
             files.push(series.write(
@@ -512,7 +512,7 @@ impl Observer<2> for Writer<'_> {
 /// One legacy VTK file of the film's particles (fluid and walls), from the records of all
 /// ranks sorted by global id.
 pub fn write_fields(path: &Path, film: &Film<2>, records: &[Record<2>], s: &Sample) -> Result<()> {
-    let a = FieldArrays::new(film, records);
+    let a = FieldArrays::new(film, records, s.strain);
     write_vtk_points(
         path,
         &format!("lhmm tensile film, t = {}, strain = {}", s.time, s.strain),
@@ -530,10 +530,15 @@ struct FieldArrays {
     pi: Vec<[f64; 9]>,
     kind: Vec<f64>,
     broken: Vec<f64>,
+    /// The film's engineering strain at the snapshot, on every point: ParaView colours and
+    /// thresholds by point data, not by a file attribute.
+    strain: Vec<f64>,
+    /// Each particle's global id, the `<id>` of `output.micro_boxes` and `micro-<id>.xdmf`.
+    id: Vec<f64>,
 }
 
 impl FieldArrays {
-    fn new(film: &Film<2>, records: &[Record<2>]) -> Self {
+    fn new(film: &Film<2>, records: &[Record<2>], strain: f64) -> Self {
         let eos = film.system.material().eos;
         let points: Vec<[f64; 3]> = records.iter().map(|r| [r.pos[0], r.pos[1], 0.0]).collect();
         let vel: Vec<[f64; 3]> = records.iter().map(|r| [r.vel[0], r.vel[1], 0.0]).collect();
@@ -565,6 +570,8 @@ impl FieldArrays {
             .collect();
         let broken: Vec<f64> = records.iter().map(|r| r.broken_fraction).collect();
         FieldArrays {
+            strain: vec![strain; records.len()],
+            id: records.iter().map(|r| r.gid as f64).collect(),
             points,
             vel,
             density,
@@ -575,7 +582,7 @@ impl FieldArrays {
         }
     }
 
-    fn fields(&self) -> [VtkField<'_>; 6] {
+    fn fields(&self) -> [VtkField<'_>; 8] {
         [
             VtkField::Vector("velocity", &self.vel),
             VtkField::Scalar("density", &self.density),
@@ -583,6 +590,8 @@ impl FieldArrays {
             VtkField::Tensor("polymer_stress", &self.pi),
             VtkField::Scalar("kind", &self.kind),
             VtkField::Scalar("broken_bond_fraction", &self.broken),
+            VtkField::Scalar("strain", &self.strain),
+            VtkField::Scalar("id", &self.id),
         ]
     }
 }

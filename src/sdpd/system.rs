@@ -283,13 +283,15 @@ impl<const D: usize> System<D> {
             self.time,
             TEMPERATURE_LIMIT * kbt,
             p.vel[hottest].norm(),
-            self.stability_hints()
+            self.stability_hints(true)
         )))
     }
 
     /// What in the state can break it, with the keys to change: an imposed flow or thermal
-    /// speeds that are not small against the sound speed, bonds storing many kBT.
-    fn stability_hints(&self) -> String {
+    /// speeds that are not small against the sound speed, bonds storing many kBT; without
+    /// any, "lower time.dt_factor" when `fallback` (a message that says it already passes
+    /// false, so that it is not said twice).
+    fn stability_hints(&self, fallback: bool) -> String {
         let h = self.fluid.kernel.support();
         let c = self.fluid.eos.c;
         let mut hints = Vec::new();
@@ -330,10 +332,10 @@ impl<const D: usize> System<D> {
                 ));
             }
         }
-        if hints.is_empty() {
+        if hints.is_empty() && fallback {
             hints.push("lower time.dt_factor".into());
         }
-        format!("; {}", hints.join("; "))
+        hints.iter().map(|h| format!("; {h}")).collect()
     }
 
     /// The bond with the most energy above the Morse minimum: (energy, i, j, r).
@@ -363,7 +365,7 @@ impl<const D: usize> System<D> {
                     self.time,
                     DENSITY_BAND.0,
                     DENSITY_BAND.1,
-                    self.stability_hints()
+                    self.stability_hints(false)
                 )));
             }
         }
