@@ -8,11 +8,11 @@
 //! pulled at a constant speed V, an intact film thinning uniformly carries a viscous
 //! engineering stress 4 eta V / (L0 (1 + eps)^2), so `eta_E ~ stress (1 + eps)^2` is its
 //! apparent extensional viscosity up to the constant L0/V. Failure is the first strain after
-//! the maximum of eta_E from which it stays at or below half that maximum to the end of the
-//! run. A flowing, liquid-like film (whose stress falls by (L0/L)^2 without anything
-//! breaking) does not fail by this rule, nor does one whose load dips to half and recovers
-//! (a network breaking up in a film that flows on); a rupture, whose load goes to zero and
-//! stays there, does.
+//! the maximum of eta_E (sought from [`PEAK_FROM_STRAIN`] on, as the peak) from which it
+//! stays at or below half that maximum to the end of the run. A flowing, liquid-like film
+//! (whose stress falls by (L0/L)^2 without anything breaking) does not fail by this rule,
+//! nor does one whose load dips to half and recovers (a network breaking up in a film that
+//! flows on); a rupture, whose load goes to zero and stays there, does.
 //!
 //! A failure is then told apart by what carried it ([`FailureMode`]): the network, when the
 //! broken-bond fraction has jumped from the peak to the failure (the paper's brittle
@@ -102,7 +102,9 @@ impl CurveFigures {
         let eta_e: Vec<f64> = (0..n)
             .map(|k| stress[k] * (1.0 + points[k].strain).powi(2))
             .collect();
-        let k_eta = argmax(&eta_e)?;
+        // Sought from PEAK_FROM_STRAIN as the peak: the viscous start-up's spike is not the
+        // load a film can lose.
+        let k_eta = from + argmax(&eta_e[from..])?;
         // The first sample from which eta_E stays at or below half its maximum: a film that
         // has separated does not regain its load, a dip that recovers is no failure.
         let mut fail = None;
@@ -238,6 +240,28 @@ mod tests {
             g.failure_strain
         );
         assert_eq!(f.failure_mode, None);
+    }
+
+    #[test]
+    fn a_viscous_start_up_spike_is_not_the_load_a_film_loses() {
+        // A Newtonian film sampled every 0.01 in strain: eta_E = stress (1 + strain)^2 is 1
+        // at every sample but the first two (3 and 2, the walls' start-up). Sought from strain
+        // 0, half the spike's maximum is above the steady load and the film would "fail" at
+        // 0.04 (measured on tests/plot.rs's 0.3-strain validation film); from 0.1, it does not.
+        let pts: Vec<Point> = (0..31)
+            .map(|k| {
+                let e = 0.01 * k as f64;
+                let eta = [1.0, 3.0, 2.0].get(k).copied().unwrap_or(1.0);
+                Point {
+                    strain: e,
+                    stress: eta / (1.0 + e).powi(2),
+                    width_ratio: 1.0 / (1.0 + e),
+                    broken_bond_fraction: 0.0,
+                }
+            })
+            .collect();
+        let f = CurveFigures::of(&pts).unwrap();
+        assert_eq!(f.failure_strain, None, "{f:?}");
     }
 
     #[test]

@@ -315,7 +315,9 @@ impl<const D: usize> MicroModel<D> for Network<D> {
         if grad != sys.gradient() {
             sys.set_gradient(*grad);
         }
-        sys.invalidate_neighbours();
+        // The neighbour list carries over from the last interval (it is part of the saved
+        // state): a box stepped once per interval would otherwise spend half its time
+        // rebuilding it.
         let mut mean = StressMean::<D>::default();
         let mut series: Vec<Matrix<D>> = Vec::with_capacity(n.min(1 << 16));
         for _ in 0..n {

@@ -235,6 +235,12 @@ impl<const D: usize> CellList<D> {
 /// pair that was >= h + skin apart is still >= (1 - |F - I|)(h + skin) - 2 delta.
 /// Positions must not be re-wrapped between builds (the stored images would go stale);
 /// [`VerletList::needs_rebuild`] tells the owner when wrapping is allowed.
+///
+/// The list is part of the dynamic state: the order of its pairs is the order in which
+/// forces and random numbers are summed, so a state that continues bit for bit carries the
+/// list with it ([`VerletList::saved`], [`VerletList::restore`]: the positions and cell of
+/// the last build, from which the same candidates are rebuilt in the same order), and a
+/// micro box keeps its list from one coupling interval to the next.
 #[derive(Debug, Clone)]
 pub struct VerletList<const D: usize> {
     cells: CellList<D>,
@@ -245,6 +251,26 @@ pub struct VerletList<const D: usize> {
     remaps: u64,
     valid: bool,
     builds: u64,
+    /// Cell matrix and (wrapped) positions of the last build.
+    built_cell: Matrix<D>,
+    built_pos: Vec<Vector<D>>,
+}
+
+/// What rebuilds a [`VerletList`] exactly as it was (see [`VerletList::saved`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ListState<const D: usize> {
+    /// Cell matrix at the last build [length].
+    pub built_cell: Matrix<D>,
+    /// Wrapped positions at the last build [length].
+    pub built_pos: Vec<Vector<D>>,
+    /// Displacement of each particle since the build [length].
+    pub disp: Vec<Vector<D>>,
+    /// Cell deformation since the build.
+    pub deform: Matrix<D>,
+    /// The cell's remap count at the build.
+    pub remaps: u64,
+    /// Builds so far.
+    pub builds: u64,
 }
 
 impl<const D: usize> VerletList<D> {
@@ -259,7 +285,36 @@ impl<const D: usize> VerletList<D> {
             remaps: 0,
             valid: false,
             builds: 0,
+            built_cell: Matrix::<D>::identity(),
+            built_pos: Vec::new(),
         }
+    }
+
+    /// The list's state (`None` when it is to be rebuilt anyway).
+    pub fn saved(&self) -> Option<ListState<D>> {
+        self.valid.then(|| ListState {
+            built_cell: self.built_cell,
+            built_pos: self.built_pos.clone(),
+            disp: self.disp.clone(),
+            deform: self.deform,
+            remaps: self.remaps,
+            builds: self.builds,
+        })
+    }
+
+    /// Take a [`Self::saved`] state back: the candidates are built again from the same
+    /// positions and cell with cutoff `rc`, so they come in the same order.
+    pub fn restore(&mut self, st: ListState<D>, rc: f64) {
+        let cell = Cell::from_matrix(st.built_cell);
+        self.cells
+            .build(&cell, &st.built_pos, rc + self.skin, &mut self.cand);
+        self.built_cell = st.built_cell;
+        self.built_pos = st.built_pos;
+        self.disp = st.disp;
+        self.deform = st.deform;
+        self.remaps = st.remaps;
+        self.builds = st.builds;
+        self.valid = true;
     }
 
     /// Number of builds so far.
@@ -304,6 +359,9 @@ impl<const D: usize> VerletList<D> {
         self.remaps = cell.remaps();
         self.valid = true;
         self.builds += 1;
+        self.built_cell = *cell.matrix();
+        self.built_pos.clear();
+        self.built_pos.extend_from_slice(pos);
     }
 
     /// Pairs closer than `rc` now.

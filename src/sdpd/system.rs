@@ -6,7 +6,7 @@ use super::density;
 use super::fluid::Fluid;
 use super::forces::{self, PairVirial};
 use super::kernel::Kernel;
-use super::neighbor::{PairList, VerletList};
+use super::neighbor::{ListState, PairList, VerletList};
 use super::noise::Stream;
 use super::particles::Particles;
 use super::timestep::Limits;
@@ -424,15 +424,15 @@ impl<const D: usize> System<D> {
             })
     }
 
-    /// Rebuild the neighbour list at the next force evaluation. Micro models call this at
-    /// the start of every span, so a state saved between spans needs no list.
+    /// Rebuild the neighbour list at the next force evaluation (a state changed from outside,
+    /// e.g. a network formed; the saved state carries the list, see [`Self::save_into`]).
     pub fn invalidate_neighbours(&mut self) {
         self.list.invalidate();
     }
 
     /// Append the dynamic state (positions, velocities, forces, cell, bonds, stream, clock,
-    /// gradient and step size) to `st`. Together with the construction parameters it
-    /// continues bit for bit; call between spans (see [`System::invalidate_neighbours`]).
+    /// gradient and step size, and the neighbour list's last build) to `st`. Together with
+    /// the construction parameters it continues bit for bit.
     pub fn save_into(&self, st: &mut ModelState) {
         let flat = |v: &[Vector<D>]| {
             v.iter()
@@ -463,6 +463,16 @@ impl<const D: usize> System<D> {
                 .push(("bond_j".into(), b.j.iter().map(|&x| x as u64).collect()));
             st.words
                 .push(("bond_tally".into(), vec![b.formed, b.broken]));
+        }
+        if let Some(l) = self.list.saved() {
+            st.reals.push(("list_pos".into(), flat(&l.built_pos)));
+            st.reals.push(("list_disp".into(), flat(&l.disp)));
+            st.reals
+                .push(("list_cell".into(), l.built_cell.iter().copied().collect()));
+            st.reals
+                .push(("list_deform".into(), l.deform.iter().copied().collect()));
+            st.words
+                .push(("list_counters".into(), vec![l.remaps, l.builds]));
         }
     }
 
@@ -531,7 +541,33 @@ impl<const D: usize> System<D> {
             )?),
             None => None,
         };
+        // The neighbour list of the last build, when the state has one (else it is rebuilt,
+        // and the run continues correctly but not bit for bit).
+        let list = match st.reals.iter().any(|(k, _)| k == "list_pos") {
+            true => {
+                let [remaps, builds] = saved_words(st, "list_counters")?;
+                let built_cell = matrix("list_cell")?;
+                // The list's bins scale with the built cell's volume: bounded by the cell's.
+                let (v_built, v) = (crate::linalg::determinant(&built_cell).abs(), cell.volume());
+                if !(v_built >= 0.5 * v && v_built <= 2.0 * v) {
+                    return Err(saved_error(format!(
+                        "`list_cell` has volume {v_built:.4e}, not within a factor 2 of the \
+                         cell's {v:.4e}"
+                    )));
+                }
+                Some(ListState {
+                    built_cell,
+                    built_pos: vectors("list_pos")?,
+                    disp: vectors("list_disp")?,
+                    deform: matrix("list_deform")?,
+                    remaps,
+                    builds,
+                })
+            }
+            false => None,
+        };
         Ok(Saved {
+            list,
             vel: vectors("vel")?,
             force: vectors("force")?,
             grad: matrix("grad")?,
@@ -559,7 +595,10 @@ impl<const D: usize> System<D> {
         if saved.bonds.is_some() {
             self.bonds = saved.bonds;
         }
-        self.invalidate_neighbours();
+        match saved.list {
+            Some(l) => self.list.restore(l, self.fluid.kernel.support()),
+            None => self.invalidate_neighbours(),
+        }
     }
 
     /// Neighbour-list builds so far.
@@ -576,6 +615,8 @@ impl<const D: usize> System<D> {
 /// A saved state checked by [`System::check_saved`], ready for [`System::apply`].
 #[derive(Debug, Clone)]
 pub struct Saved<const D: usize> {
+    /// The neighbour list, to be rebuilt as it was (absent: rebuilt from the positions).
+    pub list: Option<ListState<D>>,
     /// Particle positions [length].
     pub pos: Vec<Vector<D>>,
     /// Peculiar velocities [length/time].
