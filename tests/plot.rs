@@ -7,6 +7,15 @@
 //! sums of the plotted x and y, compared against the same sums computed here from the CSV
 //! and HDF5 files, after the normalisation of `--normalise`. An empty directory must fail.
 //!
+//! The figures' report features are checked against numbers computed here: the smoothed
+//! stress-strain curve against a running mean over 2 SMOOTH + 1 samples, its peak and failure
+//! marks against summary.json (or, without one, the crate's `CurveFigures`), the mean and
+//! min-max band of seeds (a label repeated in `--labels`) against their synthetic curves on
+//! the common strain grid, the width figure's reference 1/(1 + strain), the stress fields'
+//! colour limits against the smallest and largest pi_yy (times `[units] stress`), each
+//! panel's crop against the film's extent, the axis labels naming eps* and no data under a
+//! legend (calibration-cd, stress-strain, width).
+//!
 //! Skipped with a message when `.venv/bin/python` cannot import matplotlib and numpy
 //! (`scripts/setup` makes the venv; CI runs it).
 
@@ -119,6 +128,10 @@ fn max(v: &[f64]) -> f64 {
     v.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
 }
 
+fn min(v: &[f64]) -> f64 {
+    v.iter().cloned().fold(f64::INFINITY, f64::min)
+}
+
 fn scaled(v: &[f64], by: f64) -> Vec<f64> {
     v.iter().map(|x| x / by).collect()
 }
@@ -229,6 +242,287 @@ fn snapshots(dir: &Path) -> Vec<(String, f64, Vec<f64>)> {
             (n, strain, pyy)
         })
         .collect()
+}
+
+/// The fluid particles' extent [x0, x1, y0, y1] of field snapshot `path`, and the wall
+/// particles' (x, y).
+fn fluid_extent(path: &Path) -> ([f64; 4], Vec<(f64, f64)>) {
+    let f = hdf5::File::open(path).unwrap();
+    let pos = f.dataset("positions").unwrap().read_raw::<f64>().unwrap();
+    let kind = f.dataset("kind").unwrap().read_raw::<f64>().unwrap();
+    assert_eq!(pos.len(), 3 * kind.len());
+    let mut e = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    let mut walls = Vec::new();
+    for (i, &k) in kind.iter().enumerate() {
+        let (x, y) = (pos[3 * i], pos[3 * i + 1]);
+        if k == 0.0 {
+            e = [e[0].min(x), e[1].max(x), e[2].min(y), e[3].max(y)];
+        } else {
+            walls.push((x, y));
+        }
+    }
+    (e, walls)
+}
+
+/// The running mean of src/continuum/curve.rs (the curve figures of summary.json): the rows
+/// from the first at a strain above 0, each stress the mean of the 2 SMOOTH + 1 samples
+/// centred on it, the window cut at the ends.
+fn running_mean(strain: &[f64], stress: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let h = lhmm::continuum::curve::SMOOTH;
+    let start = strain.iter().position(|&e| e > 0.0).unwrap();
+    let (e, s) = (&strain[start..], &stress[start..]);
+    let n = s.len();
+    let m = (0..n)
+        .map(|k| {
+            let w = &s[k.saturating_sub(h)..(k + h + 1).min(n)];
+            w.iter().sum::<f64>() / w.len() as f64
+        })
+        .collect();
+    (e.to_vec(), m)
+}
+
+/// The curve figures (peak, failure) of DIR/tensile.csv by the crate's own code.
+fn curve_figures(dir: &Path) -> lhmm::continuum::curve::CurveFigures {
+    let text = std::fs::read_to_string(dir.join("tensile.csv")).unwrap();
+    let points = lhmm::continuum::curve::CurveFigures::parse_csv(&text).unwrap();
+    lhmm::continuum::curve::CurveFigures::of(&points).unwrap()
+}
+
+/// (strain at peak, peak stress, failure (strain, mode)) of DIR/summary.json final.curve.
+fn summary_curve(dir: &Path) -> (f64, f64, Option<(f64, String)>) {
+    let j: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let c = &j["final"]["curve"];
+    (
+        c["strain_at_peak"].as_f64().unwrap(),
+        c["peak_stress"].as_f64().unwrap(),
+        c["failure_strain"]
+            .as_f64()
+            .map(|e| (e, c["failure_mode"].as_str().unwrap().to_string())),
+    )
+}
+
+/// The failure (strain, mode as summary.json names it) of curve figures.
+fn failure_of(c: &lhmm::continuum::curve::CurveFigures) -> Option<(f64, String)> {
+    c.failure_strain.map(|e| {
+        let mode = serde_json::to_value(c.failure_mode.unwrap()).unwrap();
+        (e, mode.as_str().unwrap().to_string())
+    })
+}
+
+/// The record of `run` (and directory `dir` when given) in the list `key` of figure `f`.
+fn entry<'a>(f: &'a Value, key: &str, run: &str, dir: Option<&Path>) -> &'a Value {
+    let all: Vec<&Value> = f[key]
+        .as_array()
+        .unwrap_or_else(|| panic!("no {key} in {f}"))
+        .iter()
+        .filter(|m| m["run"] == run && dir.is_none_or(|d| m["dir"] == s(d)))
+        .collect();
+    assert_eq!(all.len(), 1, "one {key} entry for {run} {dir:?} in {f}");
+    all[0]
+}
+
+/// Check the smoothed curve of `run` in figure `f` against the running mean of (x, y)
+/// (already scaled as plotted).
+fn check_smoothed(f: &Value, run: &str, dir: Option<&Path>, x: &[f64], y: &[f64]) {
+    let (e, m) = running_mean(x, y);
+    let sm = entry(f, "smoothed", run, dir);
+    assert_eq!(sm["window"], 5);
+    assert_eq!(
+        sm["n"].as_u64().unwrap() as usize,
+        m.len(),
+        "{run} smoothed n"
+    );
+    close(
+        sm["sum_x"].as_f64().unwrap(),
+        sum(&e),
+        &format!("{run} smoothed x"),
+    );
+    close(
+        sm["sum_y"].as_f64().unwrap(),
+        sum(&m),
+        &format!("{run} smoothed y"),
+    );
+}
+
+/// Check the peak and failure marks of `run` in figure `f`: the peak (strain, stress), the
+/// failure strain and mode (None: no failure) and where they come from, scaled by
+/// (strain, stress); the failure drawn on the running mean of (x, y) (as plotted).
+#[allow(clippy::too_many_arguments)]
+fn check_marks(
+    f: &Value,
+    run: &str,
+    dir: Option<&Path>,
+    from: &str,
+    peak: (f64, f64),
+    failure: Option<(f64, &str)>,
+    by: (f64, f64),
+    plotted: (&[f64], &[f64]),
+) {
+    let m = entry(f, "marks", run, dir);
+    assert_eq!(m["from"], from, "{run} marks from");
+    close(
+        m["peak_strain"].as_f64().unwrap(),
+        peak.0 / by.0,
+        &format!("{run} peak strain"),
+    );
+    close(
+        m["peak_stress"].as_f64().unwrap(),
+        peak.1 / by.1,
+        &format!("{run} peak stress"),
+    );
+    match failure {
+        None => {
+            assert_eq!(m["failure_strain"], Value::Null, "{run}: no failure");
+            assert_eq!(m["failure_mode"], Value::Null, "{run}: no failure mode");
+        }
+        Some((e, mode)) => {
+            let fe = m["failure_strain"].as_f64().unwrap();
+            close(fe, e / by.0, &format!("{run} failure strain"));
+            assert_eq!(m["failure_mode"], mode, "{run} failure mode");
+            let (xs, ys) = running_mean(plotted.0, plotted.1);
+            close(
+                m["failure_stress"].as_f64().unwrap(),
+                interp(&xs, &ys, fe),
+                &format!("{run} failure on the smoothed curve"),
+            );
+        }
+    }
+}
+
+/// Check the width figure's reference 1/(1 + strain): `n` true strains evenly from 0 to the
+/// largest plotted strain `top`, x scaled by eps*.
+fn check_width_reference(f: &Value, top: f64, e_star: f64) {
+    let r = &f["reference"];
+    assert_eq!(r["formula"], "1/(1 + strain)", "{f}");
+    let n = r["n"].as_u64().unwrap() as usize;
+    assert!(n >= 50, "{r}");
+    close(
+        r["strain_range"][0].as_f64().unwrap(),
+        0.0,
+        "reference from 0",
+    );
+    close(
+        r["strain_range"][1].as_f64().unwrap(),
+        top,
+        "reference to the largest strain",
+    );
+    let e: Vec<f64> = (0..n).map(|i| top * i as f64 / (n - 1) as f64).collect();
+    close(
+        r["sum_x"].as_f64().unwrap(),
+        sum(&e) / e_star,
+        "reference x",
+    );
+    let y: Vec<f64> = e.iter().map(|e| 1.0 / (1.0 + e)).collect();
+    close(
+        r["sum_y"].as_f64().unwrap(),
+        sum(&y),
+        "reference 1/(1 + strain)",
+    );
+}
+
+/// Write a tensile.csv with these (strain, stress, width, broken-bond fraction) rows into
+/// a fresh directory; strains written with three decimals.
+fn synthetic_tensile_broken(tag: &str, rows: &[(f64, f64, f64, f64)]) -> PathBuf {
+    let d = temp_dir(tag);
+    let mut t = String::from("time,strain,stress,width_ratio,broken_bond_fraction\n");
+    for (i, (e, s, w, b)) in rows.iter().enumerate() {
+        t += &format!("{},{e:.3},{s},{w},{b}\n", i as f64 * 0.1);
+    }
+    std::fs::write(d.join("tensile.csv"), t).unwrap();
+    d
+}
+
+/// The mean, min and max over the curves (x, y) on their common grid (the union of their
+/// x inside the range all cover), each interpolated linearly: (grid, mean, min, max).
+type Band = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+fn band(curves: &[(Vec<f64>, Vec<f64>)]) -> Band {
+    let lo = curves
+        .iter()
+        .map(|c| c.0[0])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let hi = curves
+        .iter()
+        .map(|c| *c.0.last().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    let mut grid: Vec<f64> = curves
+        .iter()
+        .flat_map(|c| c.0.iter().cloned().filter(|&x| x >= lo && x <= hi))
+        .collect();
+    grid.sort_by(f64::total_cmp);
+    grid.dedup();
+    let at: Vec<Vec<f64>> = curves
+        .iter()
+        .map(|c| grid.iter().map(|&x| interp(&c.0, &c.1, x)).collect())
+        .collect();
+    let k = curves.len() as f64;
+    let mean = (0..grid.len())
+        .map(|i| at.iter().map(|v| v[i]).sum::<f64>() / k)
+        .collect();
+    let min = (0..grid.len())
+        .map(|i| at.iter().map(|v| v[i]).fold(f64::INFINITY, f64::min))
+        .collect();
+    let max = (0..grid.len())
+        .map(|i| at.iter().map(|v| v[i]).fold(f64::NEG_INFINITY, f64::max))
+        .collect();
+    (grid, mean, min, max)
+}
+
+/// Check the group record `g` against the band `b` of its seeds.
+fn check_band(g: &Value, b: &Band, what: &str) {
+    assert_eq!(g["band"], "min-max", "{what}");
+    assert_eq!(g["n"].as_u64().unwrap() as usize, b.0.len(), "{what} grid");
+    close(
+        g["strain_range"][0].as_f64().unwrap(),
+        b.0[0],
+        &format!("{what} from"),
+    );
+    close(
+        g["strain_range"][1].as_f64().unwrap(),
+        *b.0.last().unwrap(),
+        &format!("{what} to"),
+    );
+    close(
+        g["sum_x"].as_f64().unwrap(),
+        sum(&b.0),
+        &format!("{what} grid sum"),
+    );
+    close(
+        g["sum_mean"].as_f64().unwrap(),
+        sum(&b.1),
+        &format!("{what} mean"),
+    );
+    close(
+        g["sum_min"].as_f64().unwrap(),
+        sum(&b.2),
+        &format!("{what} min"),
+    );
+    close(
+        g["sum_max"].as_f64().unwrap(),
+        sum(&b.3),
+        &format!("{what} max"),
+    );
+}
+
+/// Check a mean/min/max record against the values v.
+fn check_spread(r: &Value, v: &[f64], what: &str) {
+    assert_eq!(r["n"].as_u64().unwrap() as usize, v.len(), "{what} n");
+    close(
+        r["mean"].as_f64().unwrap(),
+        sum(v) / v.len() as f64,
+        &format!("{what} mean"),
+    );
+    close(
+        r["min"].as_f64().unwrap(),
+        v.iter().cloned().fold(f64::INFINITY, f64::min),
+        &format!("{what} min"),
+    );
+    close(r["max"].as_f64().unwrap(), max(v), &format!("{what} max"));
 }
 
 /// Write a tensile.csv with these (strain, stress, width) rows into a fresh directory.
@@ -345,6 +639,32 @@ fn a_tensile_run_gets_stress_strain_width_and_stress_field_figures() {
     assert_eq!(run_labels(&f), ["tensile-a"]);
     assert_eq!(f["non_finite"], 0);
     check_series(&f, "tensile-a", "stress", &t["strain"], plotted_stress(&t));
+    // The smoothed curve is summary.json's running mean; the peak and the failure are
+    // summary.json's, the failure drawn on the smoothed curve.
+    check_smoothed(&f, "tensile-a", None, &t["strain"], plotted_stress(&t));
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(r.tensile_a.join("summary.json")).unwrap())
+            .unwrap();
+    let c = &summary["final"]["curve"];
+    let failure = c["failure_strain"]
+        .as_f64()
+        .map(|e| (e, c["failure_mode"].as_str().unwrap()));
+    check_marks(
+        &f,
+        "tensile-a",
+        None,
+        "summary.json",
+        (
+            c["strain_at_peak"].as_f64().unwrap(),
+            c["peak_stress"].as_f64().unwrap(),
+        ),
+        failure,
+        (1.0, 1.0),
+        (&t["strain"], plotted_stress(&t)),
+    );
+    assert_eq!(f["legend_covers"], 0, "the legend covers data");
+    assert_eq!(f["xlabel"], r"strain $\varepsilon$");
+    assert!(f["ylabel"].as_str().unwrap().contains("[model units]"));
     let f = figure(&r.tensile_a, "width");
     check_series(
         &f,
@@ -353,6 +673,8 @@ fn a_tensile_run_gets_stress_strain_width_and_stress_field_figures() {
         &t["strain"],
         &t["width_ratio"],
     );
+    check_width_reference(&f, max(&t["strain"]), 1.0);
+    assert_eq!(f["legend_covers"], 0, "the legend covers data");
 
     // Five snapshots at 0.05..0.25: all five, in order, pi_yy by the run's own maximum.
     let snaps = snapshots(&r.tensile_a);
@@ -377,6 +699,47 @@ fn a_tensile_run_gets_stress_strain_width_and_stress_field_figures() {
         top,
         "pi_yy scale",
     );
+    // Colours in absolute pi_yy (model units: the case has no [units]), from the smallest
+    // to the largest value shown.
+    let all: Vec<f64> = snaps.iter().flat_map(|s| s.2.clone()).collect();
+    let colour = &f["colour"][0];
+    assert_eq!(colour["unit"], "model units");
+    close(colour["vmin"].as_f64().unwrap(), min(&all), "vmin");
+    close(colour["vmax"].as_f64().unwrap(), top, "vmax");
+    assert!(colour["bar"].as_str().unwrap().contains("[model units]"));
+    for (s, (file, _, pyy)) in ss.iter().zip(&snaps) {
+        close(
+            s["sum_colour"].as_f64().unwrap(),
+            sum(pyy),
+            &format!("{file} colours"),
+        );
+    }
+    // Each panel is cropped to its film: the fluid inside, a pad under a tenth of the film's
+    // length, and wall particles left outside.
+    let panels = f["snapshots"]["tensile-a"].as_array().unwrap();
+    assert_eq!(panels.len(), 5);
+    for (p, (file, _, _)) in panels.iter().zip(&snaps) {
+        let (e, walls) = fluid_extent(&r.tensile_a.join(file));
+        let l: Vec<f64> = p["limits"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let length = e[3] - e[2];
+        assert!(
+            l[0] < e[0] && l[1] > e[1] && l[2] < e[2] && l[3] > e[3],
+            "{file}: {l:?} {e:?}"
+        );
+        assert!(
+            e[2] - l[2] < 0.1 * length && l[3] - e[3] < 0.1 * length,
+            "{file}: {l:?} not cropped to {e:?}"
+        );
+        assert!(
+            walls.iter().any(|&(_, y)| y < l[2]) && walls.iter().any(|&(_, y)| y > l[3]),
+            "{file}: the walls are not cut"
+        );
+    }
 }
 
 #[test]
@@ -460,6 +823,11 @@ fn a_calibration_run_gets_g_against_k_s_and_c_d_with_its_fit() {
     assert_eq!(fit["fit"]["b"], FIT.2);
     assert_eq!(fit["chosen"]["k_s"], 80.0);
     let f = figure(&r.calibration, "calibration-cd");
+    // Its legend lies beside the axes, over none of the lines and points.
+    assert_eq!(
+        f["legend_covers"], 0,
+        "the calibration-cd legend covers data"
+    );
     for k in KS {
         let ss: Vec<_> = series(&f, "calibration", "g_storage")
             .into_iter()
@@ -624,6 +992,48 @@ fn several_tensile_runs_normalised_by_a_reference() {
         &[0.0, 0.5, 1.0, 1.5],
         &[0.0, 0.5, 1.0, 0.4],
     );
+    // The x axis names eps*; the marks scale as the curves: A's from its summary.json,
+    // REF's (no summary.json) computed from its tensile.csv by the crate's rules.
+    assert!(
+        f["xlabel"]
+            .as_str()
+            .unwrap()
+            .ends_with("= 0.4: strain at REF's peak stress"),
+        "{}",
+        f["xlabel"]
+    );
+    assert!(f["ylabel"].as_str().unwrap().contains("REF's peak stress"));
+    let sa = summary_curve(&r.tensile_a);
+    check_marks(
+        &f,
+        "A",
+        None,
+        "summary.json",
+        (sa.0, sa.1),
+        sa.2.as_ref().map(|(e, m)| (*e, m.as_str())),
+        (0.4, 2.5),
+        (&scaled(&a["strain"], 0.4), &scaled(plotted_stress(&a), 2.5)),
+    );
+    let p = csv(&peak.join("tensile.csv"));
+    let cf = curve_figures(&peak);
+    let mode = failure_of(&cf);
+    check_marks(
+        &f,
+        "REF",
+        None,
+        "tensile.csv",
+        (cf.strain_at_peak, cf.peak_stress),
+        mode.as_ref().map(|(e, m)| (*e, m.as_str())),
+        (0.4, 2.5),
+        (&scaled(&p["strain"], 0.4), &scaled(&p["stress"], 2.5)),
+    );
+    check_smoothed(
+        &f,
+        "B",
+        None,
+        &scaled(&b["strain"], 0.4),
+        &scaled(plotted_stress(&b), 2.5),
+    );
     check_series(
         &f,
         "measured A",
@@ -643,6 +1053,12 @@ fn several_tensile_runs_normalised_by_a_reference() {
         &scaled(&b["strain"], 0.4),
         &b["width_ratio"],
     );
+    // The reference 1/(1 + strain) in the true strain (to REF's 0.8), drawn at eps/eps*.
+    check_width_reference(&f, 0.8, 0.4);
+    assert!(f["xlabel"]
+        .as_str()
+        .unwrap()
+        .ends_with("= 0.4: strain at REF's peak stress"));
     assert!(!out.join("stress-fields.png").exists(), "not asked for");
 
     // The same reference cannot normalise the stress fields (it has none): refused.
@@ -685,6 +1101,14 @@ fn several_tensile_runs_normalised_by_a_reference() {
     ]);
     assert!(err.contains("first sample"), "{err}");
     let f = figure(&out2, "stress-strain");
+    assert!(
+        f["xlabel"]
+            .as_str()
+            .unwrap()
+            .ends_with("= 1: ref-viscous's largest strain (its stress peaks at the first sample)"),
+        "{}",
+        f["xlabel"]
+    );
     assert_eq!(f["scales"]["strain"], 1.0);
     assert_eq!(f["scales"]["stress"], 3.0);
     check_series(
@@ -719,6 +1143,33 @@ fn several_tensile_runs_normalised_by_a_reference() {
             sum(pyy) / top,
             &format!("B {file}"),
         );
+        close(
+            s["sum_colour"].as_f64().unwrap(),
+            sum(pyy) / top,
+            &format!("B {file} colours"),
+        );
+    }
+    // One normalised colour scale over both rows, its bar stating A's largest pi_yy.
+    let shown: Vec<f64> = sa.iter().chain(&sb).flat_map(|s| s.2.clone()).collect();
+    for c in f["colour"].as_array().unwrap() {
+        assert_eq!(c["unit"], "normalised");
+        close(
+            c["vmin"].as_f64().unwrap(),
+            min(&shown) / top,
+            "normalised vmin",
+        );
+        close(
+            c["vmax"].as_f64().unwrap(),
+            max(&shown) / top,
+            "normalised vmax",
+        );
+        close(
+            c["reference_max"].as_f64().unwrap(),
+            top,
+            "the bar's reference maximum",
+        );
+        assert_eq!(c["reference_unit"], "model units");
+        assert!(c["bar"].as_str().unwrap().contains("tensile-a's largest"));
     }
     let f = figure(&out3, "stress-strain");
     // The reference's scales are its summary.json curve figures (the smoothed peak), the
@@ -739,6 +1190,32 @@ fn several_tensile_runs_normalised_by_a_reference() {
         "stress",
         &scaled(&b["strain"], e_star),
         &scaled(plotted_stress(&b), s_max),
+    );
+    // tensile-a's own marks sit at its scales: (1, 1).
+    let m = entry(&f, "marks", "tensile-a", None);
+    close(
+        m["peak_strain"].as_f64().unwrap(),
+        1.0,
+        "reference peak at eps*",
+    );
+    close(
+        m["peak_stress"].as_f64().unwrap(),
+        1.0,
+        "reference peak at its stress",
+    );
+    let sb_ = summary_curve(&r.tensile_b);
+    check_marks(
+        &f,
+        "tensile-b",
+        None,
+        "summary.json",
+        (sb_.0, sb_.1),
+        sb_.2.as_ref().map(|(e, m)| (*e, m.as_str())),
+        (e_star, s_max),
+        (
+            &scaled(&b["strain"], e_star),
+            &scaled(plotted_stress(&b), s_max),
+        ),
     );
     figure(&out3, "width");
 }
@@ -765,6 +1242,8 @@ fn a_nan_is_reported_and_left_out() {
     let f = figure(&d, "stress-strain");
     assert_eq!(f["non_finite"], 1);
     check_series(&f, "nan", "stress", &[0.0, 0.1, 0.3], &[1.0, 2.0, 1.5]);
+    // Smoothed over the finite rows.
+    check_smoothed(&f, "nan", None, &[0.0, 0.1, 0.3], &[1.0, 2.0, 1.5]);
     let f = figure(&d, "width");
     assert_eq!(f["non_finite"], 0);
     assert_eq!(f["n_points"], 4);
@@ -810,7 +1289,12 @@ fn measured_curves_in_pa_need_runs_with_units() {
     let tensile_si = temp_dir("tensile-si");
     run_case(
         "cases/validation/tensile-newtonian.toml",
-        &["tensile.final_strain=0.2", units[0], units[1]],
+        &[
+            "tensile.final_strain=0.2",
+            "tensile.snapshot_strains=[0.05,0.1,0.15]",
+            units[0],
+            units[1],
+        ],
         &tensile_si,
     );
     let saos_si = temp_dir("saos-si");
@@ -886,6 +1370,37 @@ fn measured_curves_in_pa_need_runs_with_units() {
         series(&f, "tensile-si", "stress")[0]["column"],
         "stress_mean_pa"
     );
+    // The marks in Pa: summary.json's (model units) times units.stress.
+    let sc = summary_curve(&tensile_si);
+    check_marks(
+        &f,
+        "tensile-si",
+        None,
+        "summary.json",
+        (sc.0, sc.1 * 2.0e4),
+        sc.2.as_ref().map(|(e, m)| (*e, m.as_str())),
+        (1.0, 1.0),
+        (&t["strain"], &t["stress_mean_pa"]),
+    );
+    assert!(f["ylabel"].as_str().unwrap().contains("[Pa]"));
+    // The stress fields' colours in Pa: pi_yy times units.stress, limits the smallest and
+    // largest shown.
+    let snaps = snapshots(&tensile_si);
+    assert_eq!(snaps.len(), 3);
+    let fields = figure(&tensile_si, "stress-fields");
+    let all: Vec<f64> = snaps.iter().flat_map(|s| s.2.clone()).collect();
+    let c = &fields["colour"][0];
+    assert_eq!(c["unit"], "Pa");
+    assert!(c["bar"].as_str().unwrap().contains("[Pa]"));
+    close(c["vmin"].as_f64().unwrap(), min(&all) * 2.0e4, "vmin in Pa");
+    close(c["vmax"].as_f64().unwrap(), max(&all) * 2.0e4, "vmax in Pa");
+    for (s, (file, _, pyy)) in series(&fields, "tensile-si", "pi_yy").iter().zip(&snaps) {
+        close(
+            s["sum_colour"].as_f64().unwrap(),
+            sum(pyy) * 2.0e4,
+            &format!("{file} colours in Pa"),
+        );
+    }
     let m = csv(&tensile_pa);
     check_series(
         &f,
@@ -1268,4 +1783,217 @@ fn a_measured_tensile_curve_of_the_runs_label_is_compared() {
         &format!("other={}", s(&m)),
     ]);
     assert!(figure(&d, "stress-strain").get("comparisons").is_none());
+}
+
+/// The synthetic seed k (1-3) of sample S: a start-up spike at strain 0, a peak near 0.3
+/// with a little noise, the load gone from `drop` on (seed 1 with its bonds broken there,
+/// seed 2 without; seed 3 does not fail); seeds 1 and 2 sampled every 0.05 to 1.0, seed 3
+/// every 0.1 to 0.8 (so the common strain range is 0.1-0.8 and seed 3 is interpolated).
+fn seed_rows(k: usize) -> Vec<(f64, f64, f64, f64)> {
+    let (a, drop, step, n) = match k {
+        1 => (2.0, Some(0.7), 0.05, 20),
+        2 => (2.4, Some(0.55), 0.05, 20),
+        _ => (1.8, None, 0.1, 8),
+    };
+    (0..=n)
+        .map(|i| {
+            let e = (i as f64 * step * 1000.0).round() / 1000.0;
+            let gone = drop.is_some_and(|d| e >= d);
+            let noise = 0.05 * (((7 * i + k) % 3) as f64 - 1.0);
+            let s = if e == 0.0 {
+                6.0
+            } else if gone {
+                0.01
+            } else {
+                a * (e / 0.3) * (1.0 - e / 0.3).exp() + noise
+            };
+            let b = if gone && k == 1 { 0.3 } else { 0.01 };
+            (e, s, 1.0 / (1.0 + e) + 0.01 * k as f64 * e, b)
+        })
+        .collect()
+}
+
+#[test]
+fn seeds_of_one_sample_are_drawn_as_their_mean_and_min_max_band() {
+    if !plotting_available() {
+        return;
+    }
+    let seeds: Vec<PathBuf> = (1..=3)
+        .map(|k| synthetic_tensile_broken(&format!("seed-{k}"), &seed_rows(k)))
+        .collect();
+    // T: one run whose summary.json figures differ from its curve's: they are the marks.
+    let t_dir = synthetic_tensile_broken("single-t", &seed_rows(2));
+    std::fs::write(
+        t_dir.join("summary.json"),
+        r#"{"final": {"curve": {"peak_stress": 2.2, "strain_at_peak": 0.35,
+            "failure_strain": 0.9, "failure_mode": "network", "min_width_ratio": 0.6}}}"#,
+    )
+    .unwrap();
+    let out = temp_dir("seeds");
+    let mut args: Vec<&str> = seeds.iter().map(|d| s(d)).collect();
+    args.extend([s(&t_dir), "--labels", "S,S,S,T", "--out", s(&out)]);
+    plot_ok(&args);
+
+    let tables: Vec<_> = seeds.iter().map(|d| csv(&d.join("tensile.csv"))).collect();
+    let figs: Vec<_> = seeds.iter().map(|d| curve_figures(d)).collect();
+    // The data are made so: seeds 1 and 2 fail (1 by its network, 2 by the neck), 3 not.
+    let fails: Vec<_> = figs.iter().map(failure_of).collect();
+    assert_eq!(fails[0].as_ref().map(|f| f.1.as_str()), Some("network"));
+    assert_eq!(fails[1].as_ref().map(|f| f.1.as_str()), Some("neck"));
+    assert!(fails[2].is_none());
+
+    let f = figure(&out, "stress-strain");
+    assert_eq!(run_labels(&f), ["S", "S", "S", "T"]);
+    assert_eq!(f["legend_covers"], 0);
+    // Every seed's samples, smoothed curve and marks (computed as the crate does: no
+    // summary.json) ...
+    for (k, (d, t)) in seeds.iter().zip(&tables).enumerate() {
+        let ss: Vec<_> = series(&f, "S", "stress")
+            .into_iter()
+            .filter(|x| x["dir"] == s(d))
+            .collect();
+        assert_eq!(ss.len(), 1, "seed {}", k + 1);
+        assert_eq!(ss[0]["n"].as_u64().unwrap() as usize, t["stress"].len());
+        close(
+            ss[0]["sum_y"].as_f64().unwrap(),
+            sum(&t["stress"]),
+            "seed samples",
+        );
+        check_smoothed(&f, "S", Some(d), &t["strain"], &t["stress"]);
+        check_marks(
+            &f,
+            "S",
+            Some(d),
+            "tensile.csv",
+            (figs[k].strain_at_peak, figs[k].peak_stress),
+            fails[k].as_ref().map(|(e, m)| (*e, m.as_str())),
+            (1.0, 1.0),
+            (&t["strain"], &t["stress"]),
+        );
+    }
+    // ... their mean and min-max band over the common range, on the union of their strains.
+    let smooth: Vec<_> = tables
+        .iter()
+        .map(|t| running_mean(&t["strain"], &t["stress"]))
+        .collect();
+    let b = band(&smooth);
+    assert_eq!(b.0.len(), 15, "0.1, 0.15, ..., 0.8: {:?}", b.0);
+    let g = &f["groups"]["S"];
+    assert_eq!(g["seeds"], 3);
+    check_band(g, &b, "stress band");
+    // The group's peak: the mean (and min, max) of the seeds' peaks; its failure: of the
+    // two seeds that failed, each on its smoothed curve.
+    let pe: Vec<f64> = figs.iter().map(|c| c.strain_at_peak).collect();
+    let ps: Vec<f64> = figs.iter().map(|c| c.peak_stress).collect();
+    check_spread(&g["peak"]["strain"], &pe, "peak strain");
+    check_spread(&g["peak"]["stress"], &ps, "peak stress");
+    let fe: Vec<f64> = fails.iter().flatten().map(|f| f.0).collect();
+    let fs: Vec<f64> = fails
+        .iter()
+        .zip(&smooth)
+        .filter_map(|(f, (x, y))| f.as_ref().map(|f| interp(x, y, f.0)))
+        .collect();
+    assert_eq!(g["failure"]["failed"], 2);
+    assert_eq!(g["failure"]["seeds"], 3);
+    assert_eq!(
+        g["failure"]["modes"],
+        serde_json::json!({"network": 1, "neck": 1})
+    );
+    check_spread(&g["failure"]["strain"], &fe, "failure strain");
+    check_spread(&g["failure"]["stress"], &fs, "failure stress");
+    // T alone: its summary.json's marks, not its curve's.
+    let tt = csv(&t_dir.join("tensile.csv"));
+    check_marks(
+        &f,
+        "T",
+        None,
+        "summary.json",
+        (0.35, 2.2),
+        Some((0.9, "network")),
+        (1.0, 1.0),
+        (&tt["strain"], &tt["stress"]),
+    );
+    assert!(f["groups"].get("T").is_none(), "one run is no group");
+
+    // The widths: the mean and band of the samples (strain 0 included).
+    let f = figure(&out, "width");
+    let raw: Vec<_> = tables
+        .iter()
+        .map(|t| (t["strain"].clone(), t["width_ratio"].clone()))
+        .collect();
+    let b = band(&raw);
+    assert_eq!(b.0.len(), 17, "0, 0.05, ..., 0.8: {:?}", b.0);
+    check_band(&f["groups"]["S"], &b, "width band");
+    check_width_reference(&f, 1.0, 1.0);
+
+    // Normalised by the seeds: eps* and the stress scale are the means of the seeds' own
+    // (without summary.json: each one's largest sample beyond strain 0 and its strain).
+    plot_ok(&[
+        s(&seeds[0]),
+        s(&seeds[1]),
+        s(&seeds[2]),
+        s(&t_dir),
+        "--labels",
+        "S,S,S,T",
+        "--normalise",
+        "S",
+        "--figure",
+        "stress-strain",
+        "--out",
+        s(&out),
+    ]);
+    let f = figure(&out, "stress-strain");
+    let own: Vec<(f64, f64)> = tables
+        .iter()
+        .map(|t| {
+            let i = (1..t["stress"].len())
+                .max_by(|&a, &b| t["stress"][a].total_cmp(&t["stress"][b]).then(b.cmp(&a)))
+                .unwrap();
+            (t["strain"][i], t["stress"][i])
+        })
+        .collect();
+    let (e_star, s_star) = (
+        own.iter().map(|o| o.0).sum::<f64>() / 3.0,
+        own.iter().map(|o| o.1).sum::<f64>() / 3.0,
+    );
+    close(f["scales"]["strain"].as_f64().unwrap(), e_star, "mean eps*");
+    close(f["scales"]["stress"].as_f64().unwrap(), s_star, "mean peak");
+    assert_eq!(f["scales"]["reference_seeds"], 3);
+    assert!(
+        f["xlabel"]
+            .as_str()
+            .unwrap()
+            .ends_with("strain at S's peak stress (mean of 3 seeds)"),
+        "{}",
+        f["xlabel"]
+    );
+    let g = &f["groups"]["S"];
+    check_spread(
+        &g["peak"]["strain"],
+        &scaled(&pe, e_star),
+        "normalised peak strain",
+    );
+    check_spread(
+        &g["peak"]["stress"],
+        &scaled(&ps, s_star),
+        "normalised peak stress",
+    );
+    let scaled_smooth: Vec<_> = smooth
+        .iter()
+        .map(|(x, y)| (scaled(x, e_star), scaled(y, s_star)))
+        .collect();
+    check_band(g, &band(&scaled_smooth), "normalised stress band");
+    check_marks(
+        &f,
+        "T",
+        None,
+        "summary.json",
+        (0.35, 2.2),
+        Some((0.9, "network")),
+        (e_star, s_star),
+        (
+            &scaled(&tt["strain"], e_star),
+            &scaled(&tt["stress"], s_star),
+        ),
+    );
 }
