@@ -652,7 +652,6 @@ mod tests {
         plain.set_gradient(l);
         for _ in 0..4 {
             net.advance(&l, 0.25).unwrap();
-            plain.invalidate_neighbours();
             for _ in 0..25 {
                 plain.step(true).unwrap();
             }
