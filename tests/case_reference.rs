@@ -151,6 +151,8 @@ fn full_case() -> Case {
             micro_gamma_dot_max: Some(4.0),
             realizations: 3,
             filter_time: 0.25,
+            scheme: CouplingScheme::SemiImplicit,
+            lambda_micro: Some(0.75),
             fail_particle: Some(4),
             fail_time: 0.5,
             adaptive: Some(AdaptiveSpec {

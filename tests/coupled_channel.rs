@@ -336,3 +336,98 @@ fn network_channel_with_shared_realizations_is_bit_identical_on_1_and_3_ranks() 
     }
     assert_eq!(tables[0], tables[1], "1 vs 3 ranks");
 }
+
+/// The Oldroyd-B channel of the Waters–King test with `coupling.scheme = semi_implicit` and
+/// the extra coupling lines `extra`.
+fn semi(lambda: f64, c: f64, t_coupling: f64, extra: &str) -> String {
+    let times = [0.05, 0.1, 0.2, 0.24, 0.3, 0.5, 1.0, 2.0];
+    case(&micro_oldroyd_b(lambda), 32, c, &times, t_coupling)
+        + "scheme = \"semi_implicit\"\n"
+        + extra
+}
+
+#[test]
+fn semi_implicit_coupling_follows_waters_king_at_intervals_the_explicit_one_refuses() {
+    // E = 0.1. The explicit scheme refuses 8x the Waters–King test's interval (0.001)...
+    let text = case(
+        &micro_oldroyd_b(0.1),
+        32,
+        1.0,
+        &[0.05, 0.1, 0.2, 0.3, 0.5, 1.0, 2.0],
+        0.008,
+    );
+    let d = dir("explicit-8x");
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("case.in.toml"), &text).unwrap();
+    let o = common::mpirun(1, &d.join("case.in.toml"), &d.join("out"), &[]);
+    let log = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{log}");
+    assert!(
+        log.contains("coupling.t_coupling") && log.contains("semi_implicit"),
+        "{log}"
+    );
+    // ... which the semi-implicit one runs: its Maxwell element is the micro model's linear
+    // response (eta_p, lambda), so the micro remainder is what that element does not
+    // describe and the interval does not enter (measured 0.785% at 1x to 32x; the rest is
+    // the spatial error of 32 layers).
+    let wk = |r: &[f64; 4]| r[3];
+    let mut errs = Vec::new();
+    for t_c in [0.004, 0.008, 0.032] {
+        let rows = run(&semi(0.1, 1.0, t_c, ""), 1, &format!("semi-{t_c}"));
+        errs.push(max_error(&rows, wk));
+    }
+    eprintln!("semi-implicit, exact element: errors {errs:?} at 4x, 8x, 32x");
+    assert!(errs.iter().all(|&e| e < 0.02), "{errs:?}");
+    assert!(
+        (errs[2] - errs[0]).abs() < 0.001,
+        "the interval enters: {errs:?}"
+    );
+    // An element three times too slow (lambda_micro = 0.3): the micro remainder then carries
+    // the difference, held over the interval, so the error grows with it (measured 0.91%,
+    // 1.57%, 6.9%) but the run stays stable at 32x.
+    let mut mis = Vec::new();
+    for t_c in [0.004, 0.008, 0.032] {
+        let rows = run(
+            &semi(0.1, 1.0, t_c, "lambda_micro = 0.3\n"),
+            1,
+            &format!("mis-{t_c}"),
+        );
+        mis.push(max_error(&rows, wk));
+    }
+    eprintln!("semi-implicit, lambda_micro = 3 lambda: errors {mis:?} at 4x, 8x, 32x");
+    assert!(
+        mis[0] < 0.02 && mis[0] < mis[1] && mis[1] < mis[2] && mis[2] < 0.1,
+        "{mis:?}"
+    );
+}
+
+#[test]
+fn a_viscous_element_must_carry_at_least_half_the_polymer_viscosity() {
+    // E = 0.01 at an interval of 20 lambda, the element in its viscous limit
+    // (lambda_micro = 0) with a viscosity kappa alpha eta'_p (eta_p_micro = kappa eta_p,
+    // alpha = 1): the held remainder is then an explicit (1 - kappa) eta_p against the
+    // implicit kappa eta_p, and one interval maps a mode's velocity by (kappa - 1)/kappa
+    // where the polymer relaxes within it: stable for kappa >= 1/2. Compared with kappa = 1
+    // (no remainder but noise-free round-off).
+    let times = [0.05, 0.1, 0.2, 0.3, 0.5, 1.0, 2.0];
+    let text = |kappa: f64| {
+        case(&micro_oldroyd_b(0.01), 32, 1.0, &times, 0.2)
+            + &format!(
+                "scheme = \"semi_implicit\"\nlambda_micro = 0.0\neta_p_micro = {}\n",
+                kappa * ETA_P
+            )
+    };
+    let reference = run(&text(1.0), 1, "kappa-1");
+    let gap = |rows: &[[f64; 4]]| {
+        rows.iter()
+            .zip(&reference)
+            .map(|(a, b)| (a[2] - b[2]).abs())
+            .fold(0.0, f64::max)
+            / U_S
+    };
+    let stable = gap(&run(&text(0.6), 1, "kappa-0.6"));
+    let unstable = gap(&run(&text(0.3), 1, "kappa-0.3"));
+    eprintln!("kappa 0.6: max gap {stable:.3} u_s; kappa 0.3: {unstable:.3} u_s");
+    assert!(stable < 0.3, "kappa 0.6: {stable}");
+    assert!(unstable > 1.0, "kappa 0.3 should grow: {unstable}");
+}

@@ -501,3 +501,32 @@ fn micro_boxes_a_stress_filter_and_an_odd_final_strain_continue_bit_for_bit() {
     }
     assert!(compared >= 20, "{compared} files compared");
 }
+
+#[test]
+fn the_semi_implicit_coupling_continues_bit_for_bit() {
+    // Its Maxwell element and the element's shadow are per-particle state of the film
+    // (carried by the checkpoint's particle records); the restart is on another rank count.
+    let semi = [
+        "--set",
+        "coupling.scheme=\"semi_implicit\"",
+        "--set",
+        "coupling.lambda_micro=2.0",
+        "--set",
+        "coupling.eta_p_micro=5.0",
+        "--set",
+        "coupling.t_coupling=0.02",
+    ];
+    let full = scratch("semi-full");
+    run_ok(2, &full, &semi);
+    let d = scratch("semi");
+    let mut first = semi.to_vec();
+    first.extend(["--set", "tensile.final_strain=0.15"]);
+    run_ok(2, &d, &first);
+    let mut more = semi.to_vec();
+    more.extend(["--restart", "latest"]);
+    run_ok(3, &d, &more);
+    assert_same_outputs(&full, &d, "semi-implicit restart");
+    // And it is another run than the explicit one (the element is in use).
+    let t = |p: &Path| std::fs::read(p.join("tensile.csv")).unwrap();
+    assert_ne!(t(&full), t(reference()), "semi-implicit = explicit?");
+}

@@ -81,13 +81,19 @@ pub struct Record<const D: usize> {
     pub polymer_stress: Matrix<D>,
     /// Solvent stress in stress form [pressure] (see `ContinuumSystem::solvent_viscosity`).
     pub solvent_stress: Matrix<D>,
+    /// The polymer stress's implicit part [pressure] (see
+    /// `ContinuumSystem::implicit_polymer`).
+    pub implicit_stress: Matrix<D>,
+    /// The same element driven as the micro box is, one gradient per interval [pressure]
+    /// (see `ContinuumSystem::implicit_shadow`).
+    pub implicit_shadow: Matrix<D>,
     /// Broken-bond fraction of the particle's micro simulation (0 without one).
     pub broken_fraction: f64,
 }
 
 impl<const D: usize> Record<D> {
     /// Number of f64 in a packed record.
-    pub const LEN: usize = 5 + 2 * D + 2 * D * D;
+    pub const LEN: usize = 5 + 2 * D + 4 * D * D;
 
     /// Append the packed record to `buf` (ids below 2^53 are exact in an f64).
     pub fn pack(&self, buf: &mut Vec<f64>) {
@@ -99,6 +105,8 @@ impl<const D: usize> Record<D> {
         buf.extend(self.vel.iter());
         buf.extend(self.polymer_stress.iter());
         buf.extend(self.solvent_stress.iter());
+        buf.extend(self.implicit_stress.iter());
+        buf.extend(self.implicit_shadow.iter());
         buf.push(self.broken_fraction);
     }
 
@@ -124,7 +132,13 @@ impl<const D: usize> Record<D> {
                     solvent_stress: Matrix::<D>::from_column_slice(
                         &c[4 + 2 * D + D * D..4 + 2 * D + 2 * D * D],
                     ),
-                    broken_fraction: c[4 + 2 * D + 2 * D * D],
+                    implicit_stress: Matrix::<D>::from_column_slice(
+                        &c[4 + 2 * D + 2 * D * D..4 + 2 * D + 3 * D * D],
+                    ),
+                    implicit_shadow: Matrix::<D>::from_column_slice(
+                        &c[4 + 2 * D + 3 * D * D..4 + 2 * D + 4 * D * D],
+                    ),
+                    broken_fraction: c[4 + 2 * D + 4 * D * D],
                 }
             })
             .collect()
@@ -146,6 +160,8 @@ mod tests {
             density: 1.7,
             polymer_stress: Matrix::<3>::from_fn(|a, b| (a * 3 + b) as f64 - 4.0),
             solvent_stress: Matrix::<3>::from_fn(|a, b| (a + 2 * b) as f64 * 0.5),
+            implicit_stress: Matrix::<3>::from_fn(|a, b| (2 * a + b) as f64 - 1.5),
+            implicit_shadow: Matrix::<3>::from_fn(|a, b| (a + b) as f64 * 0.25),
             broken_fraction: 0.25,
         };
         let mut buf = Vec::new();

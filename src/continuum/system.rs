@@ -208,6 +208,14 @@ pub struct ContinuumSystem<const D: usize> {
     /// Solvent stress in stress form, [`Self::solvent_viscosity`] (L + L^T) of the corrected
     /// velocity gradient, per particle [pressure] (zero for walls and without it).
     pub solvent_stress: Vec<Matrix<D>>,
+    /// The polymer stress's implicit part per particle [pressure]: a linear Maxwell element
+    /// [`Self::implicit_polymer`] driven by the corrected velocity gradient at every step
+    /// (zero for walls and without it).
+    pub implicit_stress: Vec<Matrix<D>>,
+    /// The same element driven as the micro boxes are, by the gradient sent at the start of
+    /// each interval and held over it [pressure]: it lags as they do, so the micro stress less
+    /// its interval mean is what the element does not describe (set by the coupling).
+    pub implicit_shadow: Vec<Matrix<D>>,
     /// Broken-bond fraction of each particle's micro simulation (zero for walls and without
     /// micro simulations).
     pub broken_fraction: Vec<f64>,
@@ -244,6 +252,8 @@ pub struct ContinuumSystem<const D: usize> {
     /// stress form's is the Newtonian one (README, "Physics notes"). Set by the builder, kept
     /// up to date by [`Self::update_solvent_stress`] after every step; 0: all friction.
     pub solvent_viscosity: f64,
+    /// The semi-implicit coupling's linear Maxwell element (`None`: explicit coupling).
+    pub implicit_polymer: Option<ImplicitPolymer>,
     material: Material,
     friction: Friction,
     kernel: AnyKernel,
@@ -327,6 +337,8 @@ impl<const D: usize> ContinuumSystem<D> {
             pressure: Vec::new(),
             polymer_stress: Vec::new(),
             solvent_stress: Vec::new(),
+            implicit_stress: Vec::new(),
+            implicit_shadow: Vec::new(),
             broken_fraction: Vec::new(),
             wall: Vec::new(),
             gid: Vec::new(),
@@ -342,6 +354,7 @@ impl<const D: usize> ContinuumSystem<D> {
             polymer_force: Vec::new(),
             polymer_viscosity: 0.0,
             solvent_viscosity: 0.0,
+            implicit_polymer: None,
             friction: Friction::new(D, setup.material.eta, setup.material.zeta),
             material: setup.material,
             kernel: setup.kernel,
@@ -396,6 +409,8 @@ impl<const D: usize> ContinuumSystem<D> {
                     density: self.d0,
                     polymer_stress: Matrix::<D>::zeros(),
                     solvent_stress: Matrix::<D>::zeros(),
+                    implicit_stress: Matrix::<D>::zeros(),
+                    implicit_shadow: Matrix::<D>::zeros(),
                     broken_fraction: 0.0,
                 });
             }
@@ -421,6 +436,8 @@ impl<const D: usize> ContinuumSystem<D> {
         self.pressure.push(0.0);
         self.polymer_stress.push(r.polymer_stress);
         self.solvent_stress.push(r.solvent_stress);
+        self.implicit_stress.push(r.implicit_stress);
+        self.implicit_shadow.push(r.implicit_shadow);
         self.broken_fraction.push(r.broken_fraction);
         self.wall.push(r.wall);
         self.gid.push(r.gid);
@@ -438,6 +455,8 @@ impl<const D: usize> ContinuumSystem<D> {
             density: self.density[i],
             polymer_stress: self.polymer_stress[i],
             solvent_stress: self.solvent_stress[i],
+            implicit_stress: self.implicit_stress[i],
+            implicit_shadow: self.implicit_shadow[i],
             broken_fraction: self.broken_fraction[i],
         }
     }
@@ -451,6 +470,8 @@ impl<const D: usize> ContinuumSystem<D> {
         self.pressure[to] = self.pressure[from];
         self.polymer_stress[to] = self.polymer_stress[from];
         self.solvent_stress[to] = self.solvent_stress[from];
+        self.implicit_stress[to] = self.implicit_stress[from];
+        self.implicit_shadow[to] = self.implicit_shadow[from];
         self.broken_fraction[to] = self.broken_fraction[from];
         self.wall[to] = self.wall[from];
         self.gid[to] = self.gid[from];
@@ -466,6 +487,8 @@ impl<const D: usize> ContinuumSystem<D> {
         self.pressure.truncate(n);
         self.polymer_stress.truncate(n);
         self.solvent_stress.truncate(n);
+        self.implicit_stress.truncate(n);
+        self.implicit_shadow.truncate(n);
         self.broken_fraction.truncate(n);
         self.wall.truncate(n);
         self.gid.truncate(n);
@@ -576,7 +599,8 @@ impl<const D: usize> ContinuumSystem<D> {
         }
         self.comm.max(&mut m);
         let [vmax, amax, pmax] = m;
-        let visc = (self.material.eta + self.polymer_viscosity + self.solvent_viscosity)
+        let implicit = self.implicit_polymer.map_or(0.0, |m| m.eta);
+        let visc = (self.material.eta + self.polymer_viscosity + self.solvent_viscosity + implicit)
             .max(self.material.zeta);
         StepLimits {
             cfl: 0.125 * h / (self.material.eos.c + vmax),
@@ -651,7 +675,7 @@ impl<const D: usize> ContinuumSystem<D> {
         if (stop - self.time).abs() <= 1e-12 * stop.max(1.0) {
             self.time = stop;
         }
-        self.update_solvent_stress();
+        self.update_stress_forms(dt);
         Ok(dt)
     }
 
@@ -880,11 +904,12 @@ impl<const D: usize> ContinuumSystem<D> {
         self.p_d2.clear();
         self.pi_d2.clear();
         self.stress.clear();
-        if self.solvent_viscosity == 0.0 {
+        if self.solvent_viscosity == 0.0 && self.implicit_polymer.is_none() {
             self.stress.extend_from_slice(&self.polymer_stress);
         } else {
-            let both = self.polymer_stress.iter().zip(&self.solvent_stress);
-            self.stress.extend(both.map(|(p, s)| p + s));
+            let parts = self.polymer_stress.iter().zip(&self.solvent_stress);
+            let all = parts.zip(&self.implicit_stress);
+            self.stress.extend(all.map(|((p, s), i)| p + s + i));
         }
         for i in 0..n {
             if self.wall[i].is_some() {
@@ -1013,14 +1038,26 @@ impl<const D: usize> ContinuumSystem<D> {
     /// coupling's stress hold). Returns the particles whose gradient fell back to the plain
     /// one. Collective.
     pub fn update_solvent_stress(&mut self) -> usize {
+        self.update_stress_forms(0.0)
+    }
+
+    /// [`Self::update_solvent_stress`], and the implicit Maxwell element advanced by `dt`
+    /// (0: only its instantaneous, lambda = 0, form), from one velocity gradient. Returns the
+    /// gradient fallbacks. Collective.
+    pub fn update_stress_forms(&mut self, dt: f64) -> usize {
         let eta = self.solvent_viscosity;
-        if eta == 0.0 {
+        let implicit = self.implicit_polymer;
+        if eta == 0.0 && implicit.is_none() {
             return 0;
         }
         let (grad, stats) = self.velocity_gradients(&GradientOptions::default());
         for i in 0..self.n_owned {
             if self.wall[i].is_none() {
-                self.solvent_stress[i] = (grad[i] + grad[i].transpose()) * eta;
+                let d = grad[i] + grad[i].transpose();
+                self.solvent_stress[i] = d * eta;
+                if let Some(m) = implicit {
+                    self.implicit_stress[i] = m.advanced(&self.implicit_stress[i], &grad[i], dt);
+                }
             }
         }
         stats.fallbacks
@@ -1285,6 +1322,58 @@ pub fn filter_step<const D: usize>(old: &Matrix<D>, new: &Matrix<D>, w: f64) -> 
     } else {
         old + (new - old) * w
     }
+}
+
+/// The semi-implicit coupling's linear Maxwell element (`coupling.scheme = semi_implicit`):
+/// the part of the polymer stress the macroscale evaluates itself, from the current
+/// gradient at every step, d sigma/dt = (eta (L_d + L_d^T) - sigma)/lambda with L_d the
+/// deviatoric gradient the micro boxes are driven with; the micro stress supplies the rest
+/// (its nonlinearity, its other modes) as the remainder held over the interval. lambda = 0:
+/// sigma = eta (L_d + L_d^T), the viscous limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImplicitPolymer {
+    /// Viscosity eta = alpha eta'_p [viscosity].
+    pub eta: f64,
+    /// Relaxation time lambda [time] (0: instantaneous).
+    pub lambda: f64,
+}
+
+impl ImplicitPolymer {
+    /// `sigma` advanced by `dt` under the gradient `l` held over it (exact for a constant
+    /// gradient); `dt = 0` changes only the instantaneous (lambda = 0) element.
+    pub fn advanced<const D: usize>(&self, sigma: &Matrix<D>, l: &Matrix<D>, dt: f64) -> Matrix<D> {
+        let target = viscous(l) * self.eta;
+        if self.lambda == 0.0 {
+            return target;
+        }
+        let e = (-dt / self.lambda).exp();
+        sigma * e + target * (1.0 - e)
+    }
+
+    /// The mean of the element over an interval `span` from `sigma` under the gradient `l`
+    /// held over it: phi sigma + (1 - phi) eta (L_d + L_d^T), phi = (lambda/span)
+    /// (1 - exp(-span/lambda)). What the element predicts for the interval a micro box was
+    /// driven over; the box's stress less this is the remainder the macroscale holds.
+    pub fn interval_mean<const D: usize>(
+        &self,
+        sigma: &Matrix<D>,
+        l: &Matrix<D>,
+        span: f64,
+    ) -> Matrix<D> {
+        let target = viscous(l) * self.eta;
+        if self.lambda == 0.0 {
+            return target;
+        }
+        let x = span / self.lambda;
+        let phi = -(-x).exp_m1() / x;
+        sigma * phi + target * (1.0 - phi)
+    }
+}
+
+/// L_d + L_d^T of the deviatoric part of a gradient (the rate the micro boxes see).
+fn viscous<const D: usize>(l: &Matrix<D>) -> Matrix<D> {
+    let dev = l - Matrix::<D>::identity() * (l.trace() / D as f64);
+    dev + dev.transpose()
 }
 
 #[cfg(test)]

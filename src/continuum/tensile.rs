@@ -60,7 +60,7 @@
 use super::comm::Comm;
 use super::decomp::Record;
 use super::remedy::{ArtificialStress, ClumpGuard, ClumpStats, Shifting};
-use super::system::{ContinuumSystem, Material, Particles, Setup, Wall};
+use super::system::{ContinuumSystem, ImplicitPolymer, Material, Particles, Setup, Wall};
 use crate::geometry::Vector;
 use crate::sdpd::eos::Tait;
 use crate::sdpd::kernel::KernelKind;
@@ -110,6 +110,9 @@ pub struct TensileParams {
     /// Zero-shear polymer viscosity of a polymer stress from elsewhere (micro simulations),
     /// for the planar-extension estimate only [viscosity].
     pub eta_p_other: f64,
+    /// That polymer stress's implicit part (`coupling.scheme = semi_implicit`), carried by
+    /// the film ([`ContinuumSystem::implicit_polymer`]).
+    pub implicit_polymer: Option<ImplicitPolymer>,
     /// Reference mass density rho0 [mass/length^D].
     pub rho0: f64,
     /// Artificial sound speed c [length/time].
@@ -161,6 +164,7 @@ impl Default for TensileParams {
             zeta: 0.0,
             eta_p: 0.0,
             eta_p_other: 0.0,
+            implicit_polymer: None,
             rho0: 1.0,
             c: 10.0,
             p_background: 0.0,
@@ -354,8 +358,9 @@ pub fn build<const D: usize>(p: &TensileParams, comm: Comm) -> Result<Film<D>> {
         .then(|| Shifting::new(p.shift_coefficient, &kernel, dx));
     system.polymer_viscosity = p.eta_p;
     system.solvent_viscosity = p.eta * (1.0 - p.friction_share);
+    system.implicit_polymer = p.implicit_polymer;
     system.evaluate()?;
-    if system.solvent_viscosity > 0.0 && p.start_in_extension {
+    if (system.solvent_viscosity > 0.0 || p.implicit_polymer.is_some()) && p.start_in_extension {
         // A film started in extension carries its solvent stress from the first step; one
         // at rest gets it after the first, as a constant eta_p does.
         system.update_solvent_stress();

@@ -6,7 +6,7 @@
 use super::batch::Answer;
 use super::coupler::{Coupler, CouplingState};
 use crate::continuum::gradient::GradientOptions;
-use crate::continuum::system::ContinuumSystem;
+use crate::continuum::system::{ContinuumSystem, ImplicitPolymer};
 use crate::{Error, Result};
 use std::time::Instant;
 
@@ -87,6 +87,10 @@ impl<const D: usize> PolymerSource<D> for NewtonianPolymer {
 /// [`crate::coupling`]). The film and the channel both use it.
 pub struct CoupledPolymer<'a, const D: usize> {
     coupler: &'a mut Coupler<D>,
+    /// The stress's implicit part (`coupling.scheme = semi_implicit`; `None`: explicit):
+    /// the macroscale carries it itself ([`ContinuumSystem::implicit_polymer`]), so the
+    /// micro stress is set as the remainder over what it predicts for the interval.
+    implicit: Option<ImplicitPolymer>,
     broken: f64,
     noise: NoiseTally,
     started: Instant,
@@ -97,10 +101,18 @@ impl<'a, const D: usize> CoupledPolymer<'a, D> {
     pub fn new(coupler: &'a mut Coupler<D>) -> Self {
         CoupledPolymer {
             coupler,
+            implicit: None,
             broken: 0.0,
             noise: NoiseTally::default(),
             started: Instant::now(),
         }
+    }
+
+    /// The semi-implicit scheme with the element the macroscale carries
+    /// ([`ContinuumSystem::implicit_polymer`], the same one).
+    pub fn semi_implicit(mut self, implicit: Option<ImplicitPolymer>) -> Self {
+        self.implicit = implicit;
+        self
     }
 
     /// Costs so far on this rank (the macro time is the rest of the wall time).
@@ -133,7 +145,7 @@ impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
     }
 
     fn update(&mut self, sys: &mut ContinuumSystem<D>) -> Result<()> {
-        let answers = exchange_interval(sys, self.coupler)?;
+        let answers = exchange_interval(sys, self.coupler, self.implicit)?;
         // Mean broken fraction over all micro simulations, summed in id order, and the noise
         // of the coupled stress (from the raw micro averages).
         let local: Vec<f64> = answers
@@ -195,19 +207,43 @@ impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
 
 /// One coupling interval on a macro rank: the owned fluid particles' corrected velocity
 /// gradients out, their micro simulations advanced, the polymer stresses set for the
-/// interval (through the coupling's time filter, if any). Returns the answers (sorted by
-/// id), with the raw micro stresses. Collective over the world.
+/// interval (through the coupling's time filter, if any); with an `implicit` element the
+/// stress set is the remainder pi - (the mean over the interval of the element's shadow,
+/// driven as the box is, by the gradient sent). Returns the answers (sorted by id), with the raw micro
+/// stresses. Collective over the world.
 fn exchange_interval<const D: usize>(
     sys: &mut ContinuumSystem<D>,
     coupler: &mut Coupler<D>,
+    implicit: Option<ImplicitPolymer>,
 ) -> Result<Vec<Answer<D>>> {
     let (g, _) = sys.velocity_gradients(&GradientOptions::default());
-    let grads: Vec<_> = sys.owned_fluid().map(|i| (sys.gid[i], g[i])).collect();
+    let mut sent: Vec<_> = sys.owned_fluid().map(|i| (sys.gid[i], g[i], i)).collect();
+    let grads: Vec<_> = sent.iter().map(|&(id, l, _)| (id, l)).collect();
     let answers = coupler.exchange(&grads)?;
-    sys.filter_polymer_stress(
-        answers.iter().map(|a| (a.id, a.stress)),
-        coupler.filter_weight(),
-    );
+    sent.sort_by_key(|&(id, _, _)| id);
+    let matched =
+        answers.len() == sent.len() && answers.iter().zip(&sent).all(|(a, s)| a.id == s.0);
+    if !matched {
+        return Err(Error::Parallel(format!(
+            "coupling: {} answers for {} gradients sent",
+            answers.len(),
+            sent.len()
+        )));
+    }
+    let span = coupler.span();
+    let mut stresses = Vec::with_capacity(answers.len());
+    for (a, &(_, l, i)) in answers.iter().zip(&sent) {
+        let Some(m) = implicit else {
+            stresses.push((a.id, a.stress));
+            continue;
+        };
+        // The shadow element lags as the box does (one gradient per interval): what the box
+        // says beyond it is what the macroscale's own element cannot say.
+        let shadow = sys.implicit_shadow[i];
+        stresses.push((a.id, a.stress - m.interval_mean(&shadow, &l, span)));
+        sys.implicit_shadow[i] = m.advanced(&shadow, &l, span);
+    }
+    sys.filter_polymer_stress(stresses, coupler.filter_weight());
     sys.set_broken_fraction(answers.iter().map(|a| (a.id, a.broken_fraction)));
     Ok(answers)
 }

@@ -185,6 +185,21 @@ impl Case {
         Some(self.coupling_scaling().ok()?.alpha * eta_p)
     }
 
+    /// The semi-implicit coupling's element (`coupling.scheme = semi_implicit`, else
+    /// `None`): viscosity alpha eta'_p and the micro polymer's relaxation time, the model's
+    /// where it has one, else `coupling.lambda_micro`, else 0 (the viscous limit).
+    pub fn implicit_polymer(&self) -> Option<crate::continuum::system::ImplicitPolymer> {
+        let c = self.coupling.as_ref()?;
+        if c.scheme != CouplingScheme::SemiImplicit {
+            return None;
+        }
+        let known = self.micro_parameters().map(|(_, lambda)| lambda);
+        Some(crate::continuum::system::ImplicitPolymer {
+            eta: self.macro_polymer_viscosity()?,
+            lambda: c.lambda_micro.or(known).unwrap_or(0.0),
+        })
+    }
+
     /// alpha and tau_m of a coupled case: alpha as given, or from beta as
     /// alpha = beta eta/((1 - beta) eta'_p) with eta'_p given or known from the model.
     pub fn coupling_scaling(&self) -> Result<crate::coupling::Scaling> {
@@ -372,6 +387,20 @@ pub struct CouplingSpec {
     #[serde(default)]
     #[key(range = ">= 0", note = "0 is off")]
     pub filter_time: f64,
+    /// How the micro stress enters the macroscale: `explicit` holds the micro box's stress
+    /// over the interval; `semi_implicit` carries a linear Maxwell element (alpha eta'_p,
+    /// coupling.lambda_micro) driven by the current gradient at every macro step and holds
+    /// only the micro stress's remainder over the element's own prediction for the interval
+    /// (README, "Semi-implicit coupling"): stable at intervals the explicit scheme refuses.
+    #[serde(default)]
+    #[key(note = "semi_implicit needs eta'_p: coupling.eta_p_micro, or a model that knows it")]
+    pub scheme: CouplingScheme,
+    /// Relaxation time of the micro polymer [time] for the semi-implicit element, e.g.
+    /// 1/omega at the crossover G' = G'' of its SAOS (known for `oldroyd_b` and `dumbbell`;
+    /// absent for `network`: 0, the viscous limit).
+    #[serde(default)]
+    #[key(range = ">= 0", note = "with coupling.scheme = \"semi_implicit\"")]
+    pub lambda_micro: Option<f64>,
     /// For testing the failure path: the micro simulation of this macro particle fails.
     #[serde(default)]
     #[key(note = "a macro particle id")]
@@ -404,6 +433,17 @@ pub struct AdaptiveSpec {
     #[serde(default)]
     #[key(range = "> 0")]
     pub rate: Option<f64>,
+}
+
+/// How the micro stress enters the macroscale (`coupling.scheme`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, Choice)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingScheme {
+    /// The micro stress held over the interval.
+    #[default]
+    Explicit,
+    /// Its viscous part alpha eta'_p (L + L^T) at every macro step, the remainder held.
+    SemiImplicit,
 }
 
 /// How the tensile film starts.

@@ -216,7 +216,10 @@ fn run_coupled<const D: usize>(
             return Err(e);
         }
     };
-    let mut source = CoupledPolymer::new(&mut coupler);
+    // The semi-implicit scheme's element, driven by the current gradient at every step.
+    let implicit = case.implicit_polymer();
+    s.implicit_polymer = implicit;
+    let mut source = CoupledPolymer::new(&mut coupler).semi_implicit(implicit);
     let mut profiles = Profiles {
         sys: &mut s,
         height: p.height,

@@ -50,6 +50,19 @@ pub fn check_coupling_interval(case: &Case, h: f64, rho: f64) -> Result<()> {
     let Some(c) = case.coupling.as_ref() else {
         return Ok(());
     };
+    let semi = c.scheme == crate::io::case::CouplingScheme::SemiImplicit;
+    if semi && case.macro_polymer_viscosity().is_none() {
+        return Err(crate::Error::case(
+            "coupling.scheme",
+            "semi_implicit needs the micro model's polymer viscosity eta'_p: give \
+             coupling.eta_p_micro (measured with the micro `shear` scene)",
+        ));
+    }
+    if semi {
+        // Stable for any interval while alpha eta'_p is at least half the polymer's
+        // viscosity over the interval (README, "Semi-implicit coupling").
+        return Ok(());
+    }
     let Some(eta_p) = case.macro_polymer_viscosity() else {
         log::warn!(
             "coupling: the macro polymer viscosity is unknown (give coupling.eta_p_micro), so \
@@ -78,7 +91,8 @@ pub fn check_coupling_interval(case: &Case, h: f64, rho: f64) -> Result<()> {
                 "{} is too long for the explicit coupling to be stable: its diffusion number \
                  eta_p dt_c min(1, dt_c/lambda)/(rho h^2) = {n:.3} exceeds \
                  {MAX_COUPLING_NUMBER} (eta_p = {eta_p}, lambda = {lambda}, h = {h}); use \
-                 t_coupling <= {lo:.3e}",
+                 t_coupling <= {lo:.3e}, or coupling.scheme = \"semi_implicit\", which is \
+                 stable at any interval",
                 c.t_coupling
             ),
         ));
@@ -135,6 +149,22 @@ pub fn plan_lines<const D: usize>(
             format!("{:.4}, {}, {}", scaling.alpha, fmt(beta), scaling.tau_m),
         ),
         ("macro polymer viscosity alpha eta'_p".into(), fmt(eta_p)),
+        (
+            "coupling scheme".into(),
+            match c.scheme {
+                crate::io::case::CouplingScheme::Explicit => {
+                    "explicit (the interval is bounded by the coupling's diffusion number)".into()
+                }
+                crate::io::case::CouplingScheme::SemiImplicit => match case.implicit_polymer() {
+                    Some(m) => format!(
+                        "semi_implicit: a Maxwell element (eta {:.4}, lambda {}) at every macro \
+                         step, the micro stress beyond it held over the interval",
+                        m.eta, m.lambda
+                    ),
+                    None => "semi_implicit (eta'_p unknown)".into(),
+                },
+            },
+        ),
         ("eta_p_micro measured for".into(), eta_p_provenance(case)),
         (
             "coupling interval, intervals per unit time".into(),

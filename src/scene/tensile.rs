@@ -56,6 +56,7 @@ pub fn params(case: &Case) -> Result<TensileParams> {
         } else {
             0.0
         },
+        implicit_polymer: case.implicit_polymer(),
         rho0: sd.rho0,
         c: sd.c,
         p_background: sd.p_background,
@@ -267,7 +268,7 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
         coupled::micro_report(world, &coupler, tau_m, out, &regions)?;
         return Ok(None);
     };
-    let mut source = CoupledPolymer::new(&mut coupler);
+    let mut source = CoupledPolymer::new(&mut coupler).semi_implicit(case.implicit_polymer());
     let r = one(
         case,
         out,
