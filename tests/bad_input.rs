@@ -889,6 +889,31 @@ fn beta_with_a_network_needs_its_measured_viscosity() {
 }
 
 #[test]
+fn the_semi_implicit_coupling_needs_eta_p_and_owns_lambda_micro() {
+    let network = COUPLED
+        .replace("model = \"oldroyd_b\"", "model = \"network\"")
+        .replace(
+            "[micro.oldroyd_b]\neta_p = 0.8888888888888888\nlambda = 0.1\n",
+            "[micro.network]\nphi_gel = 0.5\nc_d = 3\nk_s = 10.0\nr_c = 1.5\n",
+        )
+        + "alpha = 1.0\nscheme = \"semi_implicit\"\n";
+    assert_rejected(
+        &run_case(&network, &[]),
+        &["coupling.scheme", "coupling.eta_p_micro"],
+    );
+    let explicit = COUPLED.to_string() + "alpha = 1.0\nlambda_micro = 0.1\n";
+    assert_rejected(
+        &run_case(&explicit, &[]),
+        &["coupling.lambda_micro", "semi_implicit"],
+    );
+    // The interval the explicit scheme refuses (above) is allowed.
+    let long = COUPLED.replace("t_coupling = 0.005", "t_coupling = 0.05")
+        + "alpha = 1.0\nscheme = \"semi_implicit\"\n";
+    let out = run_case(&long.replace("lambda = 0.1", "lambda = 0.001"), &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
 fn a_constant_polymer_viscosity_and_a_micro_model_exclude_each_other() {
     let text = TENSILE.to_string()
         + "[micro]\nmodel = \"oldroyd_b\"\n[micro.oldroyd_b]\neta_p = 0.9\nlambda = 0.01\n\

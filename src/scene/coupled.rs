@@ -51,6 +51,13 @@ pub fn check_coupling_interval(case: &Case, h: f64, rho: f64) -> Result<()> {
         return Ok(());
     };
     let semi = c.scheme == crate::io::case::CouplingScheme::SemiImplicit;
+    if !semi && c.lambda_micro.is_some() {
+        return Err(crate::Error::case(
+            "coupling.lambda_micro",
+            "is the semi-implicit element's relaxation time: give it with coupling.scheme = \
+             \"semi_implicit\", or remove it",
+        ));
+    }
     if semi && case.macro_polymer_viscosity().is_none() {
         return Err(crate::Error::case(
             "coupling.scheme",
