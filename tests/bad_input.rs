@@ -910,7 +910,11 @@ fn the_semi_implicit_coupling_needs_eta_p_and_owns_lambda_micro() {
     let long = COUPLED.replace("t_coupling = 0.005", "t_coupling = 0.05")
         + "alpha = 1.0\nscheme = \"semi_implicit\"\n";
     let out = run_case(&long.replace("lambda = 0.1", "lambda = 0.001"), &[]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
