@@ -477,36 +477,17 @@ fn band(curves: &[(Vec<f64>, Vec<f64>)]) -> Band {
 fn check_band(g: &Value, b: &Band, what: &str) {
     assert_eq!(g["band"], "min-max", "{what}");
     assert_eq!(g["n"].as_u64().unwrap() as usize, b.0.len(), "{what} grid");
-    close(
-        g["strain_range"][0].as_f64().unwrap(),
-        b.0[0],
-        &format!("{what} from"),
-    );
-    close(
-        g["strain_range"][1].as_f64().unwrap(),
-        *b.0.last().unwrap(),
-        &format!("{what} to"),
-    );
-    close(
-        g["sum_x"].as_f64().unwrap(),
-        sum(&b.0),
-        &format!("{what} grid sum"),
-    );
-    close(
-        g["sum_mean"].as_f64().unwrap(),
-        sum(&b.1),
-        &format!("{what} mean"),
-    );
-    close(
-        g["sum_min"].as_f64().unwrap(),
-        sum(&b.2),
-        &format!("{what} min"),
-    );
-    close(
-        g["sum_max"].as_f64().unwrap(),
-        sum(&b.3),
-        &format!("{what} max"),
-    );
+    let checks = [
+        (&g["strain_range"][0], b.0[0], "from"),
+        (&g["strain_range"][1], *b.0.last().unwrap(), "to"),
+        (&g["sum_x"], sum(&b.0), "grid sum"),
+        (&g["sum_mean"], sum(&b.1), "mean"),
+        (&g["sum_min"], sum(&b.2), "min"),
+        (&g["sum_max"], sum(&b.3), "max"),
+    ];
+    for (got, want, label) in checks {
+        close(got.as_f64().unwrap(), want, &format!("{what} {label}"));
+    }
 }
 
 /// Check a mean/min/max record against the values v.
