@@ -51,6 +51,15 @@ fn render_job_in(dir: &Path, args: &[&str]) -> Output {
         .expect("run scripts/render-job")
 }
 
+/// Assert that the command's stderr holds `needle`.
+fn assert_says(out: &Output, needle: &str) {
+    assert!(
+        text(&out.stderr).contains(needle),
+        "stderr does not mention {needle:?}:\n{}",
+        describe(out)
+    );
+}
+
 /// Assert the command failed (not crashed) and its stderr holds every one of `needles`.
 fn assert_refused(out: &Output, needles: &[&str]) {
     let stderr = text(&out.stderr);
@@ -530,11 +539,7 @@ fn chain_continues_after_an_interruption_with_a_checkpoint() {
     let out = fake.run(&job, &["3"], &JOB, 5, false);
     assert_eq!(out.status.code(), Some(5), "{}", describe(&out));
     assert!(fake.log("sbatch").is_empty());
-    assert!(
-        text(&out.stderr).contains("--max-jobs"),
-        "{}",
-        describe(&out)
-    );
+    assert_says(&out, "--max-jobs");
 }
 
 #[test]
@@ -569,11 +574,7 @@ fn chain_stops_on_a_failure() {
             ["5001"],
             "exit {code}: successor cancelled"
         );
-        assert!(
-            text(&out.stderr).contains(&format!("the chain stops: {why}")),
-            "{}",
-            describe(&out)
-        );
+        assert_says(&out, &format!("the chain stops: {why}"));
     }
     // Exit 0 without summary.json is not a finished run: stop rather than repeat it.
     let out = fake.run(&job, &[], &JOB, 0, false);
@@ -582,7 +583,7 @@ fn chain_stops_on_a_failure() {
     // Outside Slurm the job refuses to start.
     let out = fake.run(&job, &[], &[], 0, true);
     assert!(!out.status.success());
-    assert!(text(&out.stderr).contains("submit this script with sbatch"));
+    assert_says(&out, "submit this script with sbatch");
     assert!(fake.log("program").is_empty());
 }
 
@@ -771,16 +772,12 @@ fn the_psa_production_jobs_render_for_every_case() {
     ] {
         let out = psa_study(&[bad[0], bad[1], "--binary", BIN], &dir.join("bad"));
         assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
-        assert!(text(&out.stderr).contains(why), "{}", text(&out.stderr));
+        assert_says(&out, why);
     }
     // The production calibration of AD1 is a job too.
     let cal = std::fs::read_to_string(dir.join("calibrate-ad1.sbatch")).unwrap();
     assert!(cal.contains("cases/psa/production/calibrate-ad1.toml"));
-    assert!(
-        text(&out.stderr).contains("uncalibrated"),
-        "{}",
-        text(&out.stderr)
-    );
+    assert_says(&out, "uncalibrated");
     // With a finished calibration the AD1 jobs take its network: the SAOS job through
     // --set, the tensile job runs its calibrated case.
     let caldir = temp_dir("psa-cal");
@@ -806,11 +803,7 @@ fn the_psa_production_jobs_render_for_every_case() {
     // An option psa-study does not know and render-job refuses stops it with exit 2.
     let bad = psa_study(&["--bogus", "1", "--binary", BIN], &dir.join("bad"));
     assert_eq!(bad.status.code(), Some(2), "{}", text(&bad.stderr));
-    assert!(
-        text(&bad.stderr).contains("'--bogus'"),
-        "{}",
-        text(&bad.stderr)
-    );
+    assert_says(&bad, "'--bogus'");
 }
 
 #[test]
@@ -860,20 +853,12 @@ fn a_missing_program_or_case_stops_the_job_before_the_run() {
     let gone = gone.to_str().expect("utf-8");
     let out = fake.run(&job, &[], &[JOB[0], ("LHMM_BINARY", gone)], 0, true);
     assert_eq!(out.status.code(), Some(4), "{}", describe(&out));
-    assert!(
-        text(&out.stderr).contains("is not found"),
-        "{}",
-        describe(&out)
-    );
+    assert_says(&out, "is not found");
     assert!(fake.log("launcher").is_empty() && fake.log("sbatch").is_empty());
     // From another submission directory the relative case path does not resolve.
     let out = fake.run(&job, &[], &[JOB[0], ("SLURM_SUBMIT_DIR", "/")], 0, true);
     assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
-    assert!(
-        text(&out.stderr).contains(&format!("the case file '{CASE}' is not found from /")),
-        "{}",
-        describe(&out)
-    );
+    assert_says(&out, &format!("the case file '{CASE}' is not found from /"));
     assert!(fake.log("launcher").is_empty());
 }
 
@@ -980,11 +965,7 @@ fn rendered_jobs_hold_no_path_of_the_rendering_machine() {
         "{script}"
     );
     assert!(script.contains("OUT=\"/gpfs/scratch/run1\""), "{script}");
-    assert!(
-        text(&out.stderr).contains("--out is outside the submission directory"),
-        "{}",
-        text(&out.stderr)
-    );
+    assert_says(&out, "--out is outside the submission directory");
 }
 
 #[test]

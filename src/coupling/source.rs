@@ -6,7 +6,7 @@
 use super::batch::Answer;
 use super::coupler::{Coupler, CouplingState};
 use crate::continuum::gradient::GradientOptions;
-use crate::continuum::system::{ContinuumSystem, ImplicitPolymer};
+use crate::continuum::system::ContinuumSystem;
 use crate::{Error, Result};
 use std::time::Instant;
 
@@ -87,10 +87,6 @@ impl<const D: usize> PolymerSource<D> for NewtonianPolymer {
 /// [`crate::coupling`]). The film and the channel both use it.
 pub struct CoupledPolymer<'a, const D: usize> {
     coupler: &'a mut Coupler<D>,
-    /// The stress's implicit part (`coupling.scheme = semi_implicit`; `None`: explicit):
-    /// the macroscale carries it itself ([`ContinuumSystem::implicit_polymer`]), so the
-    /// micro stress is set as the remainder over what it predicts for the interval.
-    implicit: Option<ImplicitPolymer>,
     broken: f64,
     noise: NoiseTally,
     started: Instant,
@@ -101,18 +97,10 @@ impl<'a, const D: usize> CoupledPolymer<'a, D> {
     pub fn new(coupler: &'a mut Coupler<D>) -> Self {
         CoupledPolymer {
             coupler,
-            implicit: None,
             broken: 0.0,
             noise: NoiseTally::default(),
             started: Instant::now(),
         }
-    }
-
-    /// The semi-implicit scheme with the element the macroscale carries
-    /// ([`ContinuumSystem::implicit_polymer`], the same one).
-    pub fn semi_implicit(mut self, implicit: Option<ImplicitPolymer>) -> Self {
-        self.implicit = implicit;
-        self
     }
 
     /// Costs so far on this rank (the macro time is the rest of the wall time).
@@ -145,7 +133,7 @@ impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
     }
 
     fn update(&mut self, sys: &mut ContinuumSystem<D>) -> Result<()> {
-        let answers = exchange_interval(sys, self.coupler, self.implicit)?;
+        let answers = exchange_interval(sys, self.coupler)?;
         // Mean broken fraction over all micro simulations, summed in id order, and the noise
         // of the coupled stress (from the raw micro averages).
         let local: Vec<f64> = answers
@@ -207,15 +195,15 @@ impl<const D: usize> PolymerSource<D> for CoupledPolymer<'_, D> {
 
 /// One coupling interval on a macro rank: the owned fluid particles' corrected velocity
 /// gradients out, their micro simulations advanced, the polymer stresses set for the
-/// interval (through the coupling's time filter, if any); with an `implicit` element the
-/// stress set is the remainder pi - (the mean over the interval of the element's shadow,
+/// interval (through the coupling's time filter, if any); with the macroscale's semi-implicit
+/// element ([`ContinuumSystem::implicit_polymer`]) the stress set is the remainder pi - (the mean over the interval of the element's shadow,
 /// driven as the box is, by the gradient sent). Returns the answers (sorted by id), with the raw micro
 /// stresses. Collective over the world.
 fn exchange_interval<const D: usize>(
     sys: &mut ContinuumSystem<D>,
     coupler: &mut Coupler<D>,
-    implicit: Option<ImplicitPolymer>,
 ) -> Result<Vec<Answer<D>>> {
+    let implicit = sys.implicit_polymer;
     let (g, _) = sys.velocity_gradients(&GradientOptions::default());
     let mut sent: Vec<_> = sys.owned_fluid().map(|i| (sys.gid[i], g[i], i)).collect();
     let grads: Vec<_> = sent.iter().map(|&(id, l, _)| (id, l)).collect();

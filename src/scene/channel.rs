@@ -217,9 +217,8 @@ fn run_coupled<const D: usize>(
         }
     };
     // The semi-implicit scheme's element, driven by the current gradient at every step.
-    let implicit = case.implicit_polymer();
-    s.implicit_polymer = implicit;
-    let mut source = CoupledPolymer::new(&mut coupler).semi_implicit(implicit);
+    s.implicit_polymer = case.implicit_polymer();
+    let mut source = CoupledPolymer::new(&mut coupler);
     let mut profiles = Profiles {
         sys: &mut s,
         height: p.height,

@@ -268,7 +268,7 @@ pub fn run(case: &Case, world: &World, opts: &RunOptions) -> Result<Option<serde
         coupled::micro_report(world, &coupler, tau_m, out, &regions)?;
         return Ok(None);
     };
-    let mut source = CoupledPolymer::new(&mut coupler).semi_implicit(case.implicit_polymer());
+    let mut source = CoupledPolymer::new(&mut coupler);
     let r = one(
         case,
         out,
