@@ -51,6 +51,13 @@ fn render_job_in(dir: &Path, args: &[&str]) -> Output {
         .expect("run scripts/render-job")
 }
 
+/// Assert that `script` has each of `lines` as a whole line.
+fn assert_lines(script: &str, lines: &[&str]) {
+    for line in lines {
+        assert!(script.lines().any(|l| l == *line), "no {line:?}\n{script}");
+    }
+}
+
 /// Assert that the command's stderr holds `needle`.
 fn assert_says(out: &Output, needle: &str) {
     assert!(
@@ -884,13 +891,14 @@ fn rendered_jobs_hold_no_path_of_the_rendering_machine() {
                     "{template} {launcher:?}: {path} in the job\n{script}"
                 );
             }
-            for line in [
-                "CASE=\"cases/film.toml\"",
-                "OUT=\"runs/film\"",
-                "BINARY=\"lhmm-mpi\"",
-            ] {
-                assert!(script.lines().any(|l| l == line), "no {line:?}\n{script}");
-            }
+            assert_lines(
+                &script,
+                &[
+                    "CASE=\"cases/film.toml\"",
+                    "OUT=\"runs/film\"",
+                    "BINARY=\"lhmm-mpi\"",
+                ],
+            );
         }
     }
     // A program inside the submission directory is named by its relative path; given as
@@ -919,45 +927,30 @@ fn rendered_jobs_hold_no_path_of_the_rendering_machine() {
         assert!(out.status.success(), "{}", text(&out.stderr));
         let script = text(&out.stdout);
         assert!(!script.contains(dir_s), "{script}");
-        for line in [
-            "CASE=\"cases/film.toml\"",
-            "OUT=\"runs/one\"",
-            "BINARY=\"bin/lhmm-mpi\"",
-        ] {
-            assert!(script.lines().any(|l| l == line), "no {line:?}\n{script}");
-        }
+        assert_lines(
+            &script,
+            &[
+                "CASE=\"cases/film.toml\"",
+                "OUT=\"runs/one\"",
+                "BINARY=\"bin/lhmm-mpi\"",
+            ],
+        );
     }
     // --job-binary is written as given (a path of the cluster); so is an absolute --out
     // outside the submission directory, with a note.
-    let out = render_job_in(
-        &dir,
-        &[
-            "chain",
-            "cases/film.toml",
-            "--nodes",
-            "1",
-            "--binary",
-            BIN,
-            "--job-binary",
-            "$HOME/lhmm/lhmm-mpi",
-        ],
-    );
+    let chain = |extra: &[&str]| {
+        let mut args = vec!["chain", "cases/film.toml", "--nodes", "1", "--binary", BIN];
+        args.extend_from_slice(extra);
+        render_job_in(&dir, &args)
+    };
+    let out = chain(&["--job-binary", "$HOME/lhmm/lhmm-mpi"]);
     assert_refused(&out, &["--job-binary must not contain"]);
-    let out = render_job_in(
-        &dir,
-        &[
-            "chain",
-            "cases/film.toml",
-            "--nodes",
-            "1",
-            "--binary",
-            BIN,
-            "--job-binary",
-            "/apps/lhmm/bin/lhmm-mpi",
-            "--out",
-            "/gpfs/scratch/run1",
-        ],
-    );
+    let out = chain(&[
+        "--job-binary",
+        "/apps/lhmm/bin/lhmm-mpi",
+        "--out",
+        "/gpfs/scratch/run1",
+    ]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let script = text(&out.stdout);
     assert!(
@@ -973,13 +966,14 @@ fn ntasks_sizes_a_job_below_its_nodes_cores() {
     let fake = FakeCluster::new("ntasks");
     let job = fake.render("marenostrum", &["--ntasks", "40", "--launcher", "mpirun"]);
     let script = std::fs::read_to_string(&job).expect("job");
-    for line in [
-        "#SBATCH --nodes=2",
-        "#SBATCH --ntasks=40",
-        "#SBATCH --ntasks-per-node=20",
-    ] {
-        assert!(script.lines().any(|l| l == line), "no {line:?}\n{script}");
-    }
+    assert_lines(
+        &script,
+        &[
+            "#SBATCH --nodes=2",
+            "#SBATCH --ntasks=40",
+            "#SBATCH --ntasks-per-node=20",
+        ],
+    );
     let out = fake.run(&job, &[], &JOB, 0, true);
     assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
     assert!(
