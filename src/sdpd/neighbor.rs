@@ -246,14 +246,9 @@ pub struct VerletList<const D: usize> {
     cells: CellList<D>,
     cand: Candidates<D>,
     skin: f64,
-    disp: Vec<Vector<D>>,
-    deform: Matrix<D>,
-    remaps: u64,
     valid: bool,
-    builds: u64,
-    /// Cell matrix and (wrapped) positions of the last build.
-    built_cell: Matrix<D>,
-    built_pos: Vec<Vector<D>>,
+    /// What the candidates were built from and the motion since.
+    state: ListState<D>,
 }
 
 /// What rebuilds a [`VerletList`] exactly as it was (see [`VerletList::saved`]).
@@ -280,26 +275,21 @@ impl<const D: usize> VerletList<D> {
             cells: CellList::new(2),
             cand: Candidates::default(),
             skin,
-            disp: Vec::new(),
-            deform: Matrix::<D>::identity(),
-            remaps: 0,
             valid: false,
-            builds: 0,
-            built_cell: Matrix::<D>::identity(),
-            built_pos: Vec::new(),
+            state: ListState {
+                built_cell: Matrix::<D>::identity(),
+                built_pos: Vec::new(),
+                disp: Vec::new(),
+                deform: Matrix::<D>::identity(),
+                remaps: 0,
+                builds: 0,
+            },
         }
     }
 
     /// The list's state (`None` when it is to be rebuilt anyway).
     pub fn saved(&self) -> Option<ListState<D>> {
-        self.valid.then(|| ListState {
-            built_cell: self.built_cell,
-            built_pos: self.built_pos.clone(),
-            disp: self.disp.clone(),
-            deform: self.deform,
-            remaps: self.remaps,
-            builds: self.builds,
-        })
+        self.valid.then(|| self.state.clone())
     }
 
     /// Take a [`Self::saved`] state back: the candidates are built again from the same
@@ -308,18 +298,13 @@ impl<const D: usize> VerletList<D> {
         let cell = Cell::from_matrix(st.built_cell);
         self.cells
             .build(&cell, &st.built_pos, rc + self.skin, &mut self.cand);
-        self.built_cell = st.built_cell;
-        self.built_pos = st.built_pos;
-        self.disp = st.disp;
-        self.deform = st.deform;
-        self.remaps = st.remaps;
-        self.builds = st.builds;
+        self.state = st;
         self.valid = true;
     }
 
     /// Number of builds so far.
     pub fn builds(&self) -> u64 {
-        self.builds
+        self.state.builds
     }
 
     /// Force a rebuild at the next call.
@@ -329,19 +314,21 @@ impl<const D: usize> VerletList<D> {
 
     /// Record a drift step r <- E (r + dt u).
     pub fn note_drift(&mut self, vel: &[Vector<D>], dt: f64, e: &Matrix<D>) {
-        self.deform = e * self.deform;
-        for (d, u) in self.disp.iter_mut().zip(vel) {
+        let st = &mut self.state;
+        st.deform = e * st.deform;
+        for (d, u) in st.disp.iter_mut().zip(vel) {
             *d = e * (*d + u * dt);
         }
     }
 
     /// Whether the list must be rebuilt before it is used with cutoff `rc` in `cell`.
     pub fn needs_rebuild(&self, cell: &Cell<D>, rc: f64) -> bool {
-        if !self.valid || cell.remaps() != self.remaps {
+        let st = &self.state;
+        if !self.valid || cell.remaps() != st.remaps {
             return true;
         }
-        let stretch = (self.deform - Matrix::<D>::identity()).norm();
-        let delta = self
+        let stretch = (st.deform - Matrix::<D>::identity()).norm();
+        let delta = st
             .disp
             .iter()
             .map(|d| d.norm_squared())
@@ -353,15 +340,16 @@ impl<const D: usize> VerletList<D> {
     /// Rebuild from wrapped positions.
     pub fn rebuild(&mut self, cell: &Cell<D>, pos: &[Vector<D>], rc: f64) {
         self.cells.build(cell, pos, rc + self.skin, &mut self.cand);
-        self.disp.clear();
-        self.disp.resize(pos.len(), Vector::<D>::zeros());
-        self.deform = Matrix::<D>::identity();
-        self.remaps = cell.remaps();
         self.valid = true;
-        self.builds += 1;
-        self.built_cell = *cell.matrix();
-        self.built_pos.clear();
-        self.built_pos.extend_from_slice(pos);
+        let st = &mut self.state;
+        st.disp.clear();
+        st.disp.resize(pos.len(), Vector::<D>::zeros());
+        st.deform = Matrix::<D>::identity();
+        st.remaps = cell.remaps();
+        st.builds += 1;
+        st.built_cell = *cell.matrix();
+        st.built_pos.clear();
+        st.built_pos.extend_from_slice(pos);
     }
 
     /// Pairs closer than `rc` now.
