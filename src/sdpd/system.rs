@@ -704,6 +704,15 @@ mod tests {
     }
 
     #[test]
+    fn the_fallback_hint_is_said_once() {
+        // At rest, no bonds: nothing in the state to blame, so the only hint is the fallback,
+        // and a message that already says it (the density stop) gets none.
+        let s = lone_particle(Vector::<2>::new(5.0, 5.0), Matrix::<2>::zeros(), 0.01);
+        assert_eq!(s.stability_hints(true), "; lower time.dt_factor");
+        assert_eq!(s.stability_hints(false), "");
+    }
+
+    #[test]
     fn a_particle_moving_with_the_affine_flow_stays_at_rest_in_cell_coordinates() {
         // Mixed gradient: extension + shear + rotation, traceless.
         let l = Matrix::<3>::new(0.02, 0.3, 0.0, -0.1, -0.05, 0.05, 0.0, 0.1, 0.03);
