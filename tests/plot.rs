@@ -286,10 +286,23 @@ fn running_mean(strain: &[f64], stress: &[f64]) -> (Vec<f64>, Vec<f64>) {
     (e.to_vec(), m)
 }
 
-/// The curve figures (peak, failure) of DIR/tensile.csv by the crate's own code.
+/// The curve figures (peak, failure) of DIR/tensile.csv by the crate's own code, with the
+/// narrowest widths of DIR/tensile-diagnostics.csv where it is there (as scripts/plot reads
+/// them).
 fn curve_figures(dir: &Path) -> lhmm::continuum::curve::CurveFigures {
     let text = std::fs::read_to_string(dir.join("tensile.csv")).unwrap();
-    let points = lhmm::continuum::curve::CurveFigures::parse_csv(&text).unwrap();
+    let mut points = lhmm::continuum::curve::CurveFigures::parse_csv(&text).unwrap();
+    if let Ok(diag) = std::fs::read_to_string(dir.join("tensile-diagnostics.csv")) {
+        let mut lines = diag.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = header.iter().position(|h| *h == "min_width_particles");
+        let rows: Vec<&str> = lines.collect();
+        if let (Some(col), true) = (col, rows.len() == points.len()) {
+            for (p, r) in points.iter_mut().zip(rows) {
+                p.narrowest = r.split(',').nth(col).unwrap().parse().unwrap();
+            }
+        }
+    }
     lhmm::continuum::curve::CurveFigures::of(&points).unwrap()
 }
 

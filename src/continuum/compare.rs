@@ -71,6 +71,7 @@ pub fn compare(sim: &[Point], measured: &[(f64, f64)]) -> Option<Comparison> {
             stress,
             width_ratio: 1.0,
             broken_bond_fraction: 0.0,
+            narrowest: f64::NAN,
         })
         .collect();
     let (a, b) = (CurveFigures::of(sim)?, CurveFigures::of(&as_points)?);
@@ -101,6 +102,7 @@ mod tests {
                     stress: f(strain),
                     width_ratio: 1.0,
                     broken_bond_fraction: 0.0,
+                    narrowest: f64::NAN,
                 }
             })
             .collect()

@@ -14,9 +14,16 @@
 //! nor does one whose load dips to half and recovers (a network breaking up in a film that
 //! flows on); a rupture, whose load goes to zero and stays there, does.
 //!
-//! A failure is then told apart by what carried it ([`FailureMode`]): the network, when the
-//! broken-bond fraction has jumped from the peak to the failure (the paper's brittle
-//! failure), or the neck, when the load went with the network intact (a viscous pinch-off).
+//! What failed ([`FailureMode`]) is read off the state at the failure, in this order:
+//! - the network, when the broken-bond fraction has jumped from the peak to the failure
+//!   (the bonds saturate and break: the paper's brittle failure, the material's);
+//! - else the neck, when the film's narrowest section is under [`NECK_PARTICLES`] particle
+//!   spacings wide: the neck has thinned to the SPH resolution and parted (a pinch-off,
+//!   whose strain moves out as the film is refined: the resolution's limit);
+//! - else the SPH tensile instability: the load went with the network intact and the film
+//!   at least [`NECK_PARTICLES`] wide everywhere, so the particles pulled apart inside it
+//!   (pairs clumping, voids opening): numerical, cured by a remedy (`tensile.remedy`); the
+//!   clumping guard usually stops such a run before.
 
 /// Half-width of the running mean, in samples.
 pub const SMOOTH: usize = 2;
@@ -30,6 +37,11 @@ pub const PEAK_FROM_STRAIN: f64 = 0.1;
 /// peak by at least this (and is at least twice it).
 pub const NETWORK_FAILURE_JUMP: f64 = 0.05;
 
+/// Narrowest film width, in particle spacings dx, below which the neck is under-resolved: a
+/// Newtonian film, which in the continuum thins without end, parts at about 3 dx
+/// (`tests/failure_modes.rs`).
+pub const NECK_PARTICLES: f64 = 4.0;
+
 /// What carried a failure.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -37,8 +49,27 @@ pub enum FailureMode {
     /// The broken-bond fraction jumped between the peak and the failure
     /// ([`NETWORK_FAILURE_JUMP`]): the load went with the network.
     Network,
-    /// The load collapsed with the network intact: the neck pinched off.
+    /// The load collapsed with the network intact and the neck under [`NECK_PARTICLES`]
+    /// wide: the neck parted at the resolution (a pinch-off).
     Neck,
+    /// The load collapsed with the network intact and the film at least [`NECK_PARTICLES`]
+    /// wide everywhere: the particles pulled apart (the SPH tensile instability).
+    TensileInstability,
+}
+
+impl FailureMode {
+    /// What carried a failure: the network if its bonds `jumped`, else the neck or the
+    /// tensile instability by the `narrowest` width at failure [dx] (NaN, unknown: the
+    /// neck's).
+    pub fn of(jumped: bool, narrowest: f64) -> Self {
+        if jumped {
+            FailureMode::Network
+        } else if narrowest >= NECK_PARTICLES {
+            FailureMode::TensileInstability
+        } else {
+            FailureMode::Neck
+        }
+    }
 }
 
 /// One row of a tensile curve.
@@ -52,6 +83,9 @@ pub struct Point {
     pub width_ratio: f64,
     /// Mean broken-bond fraction of the micro simulations.
     pub broken_bond_fraction: f64,
+    /// Narrowest width of the film over its gauge, in particle spacings dx (NaN: not known,
+    /// as for a measured curve).
+    pub narrowest: f64,
 }
 
 /// The figures of a curve.
@@ -73,6 +107,9 @@ pub struct CurveFigures {
     pub broken_at_failure: f64,
     /// Smallest width ratio before failure (over the whole run without failure).
     pub min_width_ratio: f64,
+    /// Narrowest width of the film at failure (or at the end without failure), in particle
+    /// spacings dx (what tells a pinch-off from the tensile instability).
+    pub narrowest_at_failure: f64,
     /// Lowest stress from [`PEAK_FROM_STRAIN`] to 80% of the failure strain (of the run without
     /// failure) over the peak: near 1 for a sustained level, small for a load that decays
     /// well before failure.
@@ -130,19 +167,14 @@ impl CurveFigures {
             peak_stress: stress[k_peak],
             strain_at_peak: points[k_peak].strain,
             failure_strain: fail.map(|k| points[k].strain),
-            failure_mode: fail.map(|_| {
-                if jumped {
-                    FailureMode::Network
-                } else {
-                    FailureMode::Neck
-                }
-            }),
+            failure_mode: fail.map(|_| FailureMode::of(jumped, points[until].narrowest)),
             broken_at_peak,
             broken_at_failure,
             min_width_ratio: points[..=until]
                 .iter()
                 .map(|p| p.width_ratio)
                 .fold(f64::INFINITY, f64::min),
+            narrowest_at_failure: points[until].narrowest,
             level_ratio: if level.is_finite() {
                 level / stress[k_peak]
             } else {
@@ -176,6 +208,7 @@ impl CurveFigures {
                     stress: *v.get(t)?,
                     width_ratio: *v.get(w)?,
                     broken_bond_fraction: *v.get(b)?,
+                    narrowest: f64::NAN,
                 })
             })
             .collect()
@@ -195,6 +228,7 @@ mod tests {
                 stress: s,
                 width_ratio: 1.0 - 0.05 * k as f64,
                 broken_bond_fraction: if s < 1.0 { 0.5 } else { 0.01 * k as f64 },
+                narrowest: 12.0 - k as f64,
             })
             .collect()
     }
@@ -257,6 +291,7 @@ mod tests {
                     stress: eta / (1.0 + e).powi(2),
                     width_ratio: 1.0 / (1.0 + e),
                     broken_bond_fraction: 0.0,
+                    narrowest: 10.0,
                 }
             })
             .collect();
@@ -292,24 +327,32 @@ mod tests {
     }
 
     #[test]
-    fn a_load_lost_with_the_network_intact_is_a_pinch_off() {
-        // The same collapse as above, once with the bonds breaking from 0.02 at the peak to
-        // 0.2, once with 0.02 -> 0.06 (a jump below NETWORK_FAILURE_JUMP).
+    fn a_load_lost_with_the_network_intact_is_a_pinch_off_or_the_tensile_instability() {
+        // The same collapse as above (failure at strain 0.8), with the bonds breaking from
+        // 0.02 at the peak to 0.2, or to 0.06 (a jump below NETWORK_FAILURE_JUMP) with the
+        // film 3.9 or 4 particle spacings wide at its narrowest at failure.
         let s = [9.0, 4.0, 4.0, 4.0, 4.0, 4.0, 1.0, 0.0, 0.0, 1.0, 0.0];
-        let with = |after: f64| -> Vec<Point> {
+        let with = |after: f64, narrowest: f64| -> Vec<Point> {
             curve(&s)
                 .into_iter()
                 .map(|mut p| {
                     p.broken_bond_fraction = if p.strain > 0.55 { after } else { 0.02 };
+                    p.narrowest = if p.strain > 0.75 { narrowest } else { 8.0 };
                     p
                 })
                 .collect()
         };
-        let network = CurveFigures::of(&with(0.2)).unwrap();
+        let network = CurveFigures::of(&with(0.2, 3.9)).unwrap();
         assert_eq!(network.failure_mode, Some(FailureMode::Network));
-        let neck = CurveFigures::of(&with(0.06)).unwrap();
+        let neck = CurveFigures::of(&with(0.06, 3.9)).unwrap();
         assert_eq!(neck.failure_strain, network.failure_strain);
         assert_eq!(neck.failure_mode, Some(FailureMode::Neck));
+        assert_eq!(neck.narrowest_at_failure, 3.9);
+        let torn = CurveFigures::of(&with(0.06, NECK_PARTICLES)).unwrap();
+        assert_eq!(torn.failure_mode, Some(FailureMode::TensileInstability));
+        // Unknown width (a measured curve): the neck's.
+        let unknown = CurveFigures::of(&with(0.06, f64::NAN)).unwrap();
+        assert_eq!(unknown.failure_mode, Some(FailureMode::Neck));
     }
 
     #[test]

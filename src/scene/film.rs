@@ -4,6 +4,7 @@
 //! and at every target (a sample, snapshots). [`run_film`] is the one way to run a film,
 //! fresh or from a checkpoint, with any polymer source.
 
+use crate::continuum::curve::NECK_PARTICLES;
 use crate::continuum::remedy::ClumpStats;
 use crate::continuum::system::ContinuumSystem;
 use crate::continuum::tensile::{Film, Sample, TensileParams};
@@ -11,9 +12,6 @@ use crate::coupling::driver::{drive, Driven, Pace};
 use crate::coupling::source::PolymerSource;
 use crate::{Error, Result};
 use std::time::Instant;
-
-/// Neck width, in particle spacings, below which a run is flagged as resolution limited.
-pub const NECK_PARTICLES: f64 = 4.0;
 
 /// Result of a tensile run.
 #[derive(Debug, Clone, serde::Serialize)]

@@ -717,6 +717,7 @@ fn curve_points(samples: &[Sample]) -> Vec<crate::continuum::curve::Point> {
             stress: s.stress_mean,
             width_ratio: s.width_ratio,
             broken_bond_fraction: s.broken_bond_fraction,
+            narrowest: s.min_width_particles,
         })
         .collect()
 }
