@@ -42,3 +42,84 @@ fn the_trade_table_has_a_reference_and_at_least_12_settings_and_the_readme_quote
         );
     }
 }
+
+/// The rows of a committed csv (plain, no quoting) as (header, fields).
+fn csv_table(path: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = read(path);
+    let mut lines = text
+        .lines()
+        .map(|l| l.split(',').map(str::to_string).collect());
+    let header: Vec<String> = lines.next().expect("a header");
+    (header, lines.collect())
+}
+
+/// The margin of "HI over LO in `figure`" over the seeds of the resolved study: the higher
+/// sample's lowest value minus the lower's highest (no failure counts as the final strain).
+fn margin(header: &[String], rows: &[Vec<String>], figure: &str, hi: &str, lo: &str) -> f64 {
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (sample, fig, end) = (col("sample"), col(figure), col("final_strain"));
+    let values = |s: &str| -> Vec<f64> {
+        let v: Vec<f64> = rows
+            .iter()
+            .filter(|r| r[sample].eq_ignore_ascii_case(s))
+            .map(|r| {
+                r[fig].parse().unwrap_or_else(|_| {
+                    // No failure: the run's end, to 1e-9 (it ends within round-off of it).
+                    let e: f64 = r[end].parse().unwrap();
+                    (e * 1e9).round() / 1e9
+                })
+            })
+            .collect();
+        assert!(v.len() >= 3, "{s}: {} seeds, the spread needs 3", v.len());
+        v
+    };
+    let h = values(hi).into_iter().fold(f64::INFINITY, f64::min);
+    let l = values(lo).into_iter().fold(f64::NEG_INFINITY, f64::max);
+    h - l
+}
+
+#[test]
+fn the_resolved_study_table_is_its_csv_and_separates_the_samples_by_the_seed_spread() {
+    let (header, rows) = csv_table("docs/resolved-study.csv");
+    let md = read("docs/resolved-study.md");
+    // Each ordering row of the table ("| text: figure HI a-b against LO c-d | margin |
+    // yes/no |") says what the csv gives.
+    let mut checked = Vec::new();
+    for line in md.lines().filter(|l| l.contains(" against ")) {
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        let what: Vec<&str> = cells[1].rsplit(": ").next().unwrap().split(' ').collect();
+        let (fig, hi, lo) = (what[0], what[1], what[4]);
+        let m = margin(&header, &rows, fig, hi, lo);
+        let said: f64 = cells[2].parse().unwrap();
+        assert!(
+            (m - said).abs() <= 1e-3 * m.abs().max(1e-3),
+            "{line}: margin {m}"
+        );
+        assert_eq!(cells[3], if m > 0.0 { "yes" } else { "no" }, "{line}");
+        checked.push((fig.to_string(), hi.to_string(), lo.to_string(), m));
+    }
+    // What the README claims from it: the peaks in the SAOS order, AD1's plateau the most
+    // sustained and AD2 the least, AD3's network the one that degrades, each separated by the
+    // seed spread (positive margin).
+    let claims = [
+        ("peak_stress", "AD3", "AD1"),
+        ("peak_stress", "AD1", "AD4"),
+        ("peak_stress", "AD4", "AD2"),
+        ("level_ratio", "AD1", "AD4"),
+        ("level_ratio", "AD3", "AD2"),
+        ("broken_at_end", "AD3", "AD1"),
+        ("broken_at_end", "AD3", "AD4"),
+    ];
+    for (fig, hi, lo) in claims {
+        let m = checked
+            .iter()
+            .find(|c| (c.0.as_str(), c.1.as_str(), c.2.as_str()) == (fig, hi, lo))
+            .unwrap_or_else(|| panic!("no ordering {fig} {hi} > {lo} in the table"))
+            .3;
+        assert!(
+            m > 0.0,
+            "{fig}: {hi} over {lo} is not separated (margin {m})"
+        );
+    }
+    assert!(read("README.md").contains("docs/resolved-study.md"));
+}
