@@ -84,11 +84,10 @@ pub fn pair_forces<const D: usize>(
         .collect();
     let inv_d: Vec<f64> = p.density.iter().map(|d| 1.0 / d).collect();
     let gauss = Ziggurat::get();
-    for k in 0..pairs.len() {
-        let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
-        let rij = pairs.rij[k];
-        let r = pairs.r[k];
-        let f = kernel_f[k];
+    // The pair arrays are zipped rather than indexed, which drops their bounds checks.
+    let per_pair = pairs.i.iter().zip(&pairs.j).zip(&pairs.rij);
+    for (((&i, &j), &rij), (&r, &f)) in per_pair.zip(pairs.r.iter().zip(kernel_f)) {
+        let (i, j) = (i as usize, j as usize);
         let e = if r > 0.0 {
             rij * (1.0 / r)
         } else {

@@ -83,15 +83,16 @@ impl<const D: usize> Candidates<D> {
         pairs.rij.resize(n, Vector::<D>::zeros());
         pairs.r.resize(n, 0.0);
         // Branch-free compaction: write every candidate, advance only past the close ones.
+        // The candidates are zipped rather than indexed, which drops their bounds checks.
         let mut m = 0;
-        for k in 0..n {
-            let (i, j) = (self.i[k], self.j[k]);
-            let d = pos[i as usize] - pos[j as usize] - shifts[self.image[k] as usize];
+        let (pi, pj, prij, pr) = (&mut pairs.i, &mut pairs.j, &mut pairs.rij, &mut pairs.r);
+        for ((&i, &j), &image) in self.i.iter().zip(&self.j).zip(&self.image) {
+            let d = pos[i as usize] - pos[j as usize] - shifts[image as usize];
             let r2 = d.norm_squared();
-            pairs.i[m] = i;
-            pairs.j[m] = j;
-            pairs.rij[m] = d;
-            pairs.r[m] = r2.sqrt();
+            pi[m] = i;
+            pj[m] = j;
+            prij[m] = d;
+            pr[m] = r2.sqrt();
             m += usize::from(r2 < rc2);
         }
         pairs.i.truncate(m);
