@@ -154,7 +154,8 @@ fn weighted_slope(x: &[f64], y: &[f64], s: &[f64]) -> (f64, f64) {
 }
 
 /// Every exponent of the committed table is the weighted fit of the committed per-c_d G'
-/// rows (c_d 2..5), each z is at most c_d, and the table lists every (setting, omega).
+/// rows (c_d 2..5), each z is at most c_d, the table lists every (setting, omega), and the
+/// README quotes the base box's exponents.
 #[test]
 fn the_committed_table_is_what_its_csv_rows_give() {
     let root = env!("CARGO_MANIFEST_DIR");
@@ -190,6 +191,8 @@ fn the_committed_table_is_what_its_csv_rows_give() {
         .map(|c| ((c[2].clone(), c[8].clone()), c))
         .collect();
     assert_eq!(cells.len(), groups.len(), "table rows against csv groups");
+    let readme = std::fs::read_to_string(format!("{root}/README.md")).unwrap();
+    let readme = readme.split_whitespace().collect::<Vec<_>>().join(" ");
     for ((setting, omega), g) in &groups {
         let line = &cells[&(setting.clone(), omega.clone())];
         let cell = &line[10];
@@ -212,6 +215,12 @@ fn the_committed_table_is_what_its_csv_rows_give() {
         assert!(
             (tb - b).abs() <= 1.5e-3 && (tse - se).abs() <= 1.5e-3,
             "{setting} omega {omega}: table {cell}, csv gives {b:.3} ± {se:.3}"
+        );
+        // The README quotes the base box's frequency sweep.
+        let quoted = format!("{b:.2} ± {se:.2}");
+        assert!(
+            setting != "base" || readme.contains(&quoted),
+            "README does not quote b = {quoted} of the base box at omega {omega}"
         );
     }
 }
