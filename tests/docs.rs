@@ -121,5 +121,16 @@ fn the_resolved_study_table_is_its_csv_and_separates_the_samples_by_the_seed_spr
             "{fig}: {hi} over {lo} is not separated (margin {m})"
         );
     }
+    // And no film fails by strain 1.5 although a quarter of AD3's bonds break: on the
+    // resolved film the networks soften rather than snap (README, "What failure is in this
+    // model").
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    for r in &rows {
+        assert_eq!(r[col("failure_strain")], "", "{r:?} fails");
+        if r[col("sample")] == "ad3" {
+            let broken: f64 = r[col("broken_at_end")].parse().unwrap();
+            assert!(broken > 0.2, "AD3 seed {}: {broken} broken", r[col("seed")]);
+        }
+    }
     assert!(read("README.md").contains("docs/resolved-study.md"));
 }
