@@ -6,6 +6,8 @@
 //! rigidity threshold 2D = 4 relaxes its floppy modes at frequencies below ~K_s/eta, so
 //! the measured G'/G_aff there rises with c_d; the exponent is b_aff plus that rise.
 
+mod common;
+
 use lhmm::geometry::Matrix;
 use lhmm::io::case_from_str;
 use lhmm::micro::model::{MicroModel, ModelState, StressAverage};
@@ -16,32 +18,7 @@ use std::collections::BTreeMap;
 
 /// The network box of docs/cd-exponent.md at 400 particles (one realization per c_d).
 fn network(c_d: usize) -> Network<2> {
-    let text = format!(
-        r#"scene = "saos"
-dim = 2
-seed = 21
-[box]
-cells = [20, 20]
-[sdpd]
-h = 3.0
-eta = 20.0
-kbt = 1.0
-c = 10.0
-[micro]
-model = "network"
-[micro.network]
-phi_gel = 0.69
-c_d = {c_d}
-k_s = 100.0
-r_c = 1.8
-capture = 1.4
-equilibration_time = 1.0
-formation_time = 10.0
-[saos]
-gamma0 = 0.05
-omegas = [1.0]
-"#
-    );
+    let text = common::network_saos_case(20, 100.0, c_d, 1.0);
     let case = case_from_str(&text, "cd-exponent").unwrap();
     registry::network::<2>(&case, 0).unwrap().0
 }

@@ -8,6 +8,8 @@
 //! network's floppy modes (mean coordination < 2D, so a static network would relax), where
 //! the response is close to affine.
 
+mod common;
+
 use lhmm::io::case_from_str;
 use lhmm::micro::saos::oscillate;
 use lhmm::scene::registry;
@@ -16,32 +18,7 @@ use lhmm::scene::registry;
 const OMEGA: f64 = 30.0;
 
 fn case(k_s: f64, c_d: usize) -> String {
-    format!(
-        r#"scene = "saos"
-dim = 2
-seed = 21
-[box]
-cells = [40, 40]
-[sdpd]
-h = 3.0
-eta = 20.0
-kbt = 1.0
-c = 10.0
-[micro]
-model = "network"
-[micro.network]
-phi_gel = 0.69
-c_d = {c_d}
-k_s = {k_s}
-r_c = 1.8
-capture = 1.4
-equilibration_time = 1.0
-formation_time = 10.0
-[saos]
-gamma0 = 0.05
-omegas = [30.0]
-"#
-    )
+    common::network_saos_case(40, k_s, c_d, OMEGA)
 }
 
 /// G' at the top frequency OMEGA averaged over `replicas` realizations, with its standard error.

@@ -163,3 +163,35 @@ pub fn micro_csv(out: &Path) -> Vec<Vec<String>> {
         .map(|l| l.split(',').map(str::to_string).collect())
         .collect()
 }
+
+/// A SAOS case of the 2D network box the rheology tests share (phi_gel 0.69, r_c 1.8,
+/// capture 1.4, medium eta 20, kBT 1, formed at rest), `cells` x `cells` particles, at one
+/// frequency `omega`.
+pub fn network_saos_case(cells: usize, k_s: f64, c_d: usize, omega: f64) -> String {
+    format!(
+        r#"scene = "saos"
+dim = 2
+seed = 21
+[box]
+cells = [{cells}, {cells}]
+[sdpd]
+h = 3.0
+eta = 20.0
+kbt = 1.0
+c = 10.0
+[micro]
+model = "network"
+[micro.network]
+phi_gel = 0.69
+c_d = {c_d}
+k_s = {k_s}
+r_c = 1.8
+capture = 1.4
+equilibration_time = 1.0
+formation_time = 10.0
+[saos]
+gamma0 = 0.05
+omegas = [{omega:?}]
+"#
+    )
+}
