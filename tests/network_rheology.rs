@@ -3,7 +3,7 @@
 //! the crosslinking degree c_d at fixed K_s.
 //!
 //! The regime matters: the network is formed from the thermalised (disordered) fluid at
-//! kBT = 1, since bonds along the initial square lattice carry no linear shear modulus, and
+//! kBT = 1 (bonds along an unperturbed square lattice would carry no linear shear modulus), and
 //! the top frequency (omega = 30 with eta = 20) is above the relaxation rate of the
 //! network's floppy modes (mean coordination < 2D, so a static network would relax), where
 //! the response is close to affine.
