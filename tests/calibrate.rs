@@ -176,7 +176,12 @@ fn measured() -> &'static PathBuf {
 /// and the tensile case are given relative to it.
 fn calibration_text(extra: &str) -> String {
     measured();
-    std::fs::write(tmp().join("tensile-in.toml"), TENSILE).unwrap();
+    // Tests run in parallel and each writes this file before its calibration while another may
+    // be reading it (calibrated_tensile_case_is_consistent): written whole by a rename, never
+    // seen truncated.
+    let part = tmp().join(format!("tensile-in.toml.{:?}", std::thread::current().id()));
+    std::fs::write(&part, TENSILE).unwrap();
+    std::fs::rename(&part, tmp().join("tensile-in.toml")).unwrap();
     format!(
         "scene = \"calibrate\"\n{BASE}[calibrate]\nmeasured = \"data/measured.csv\"\n\
          k_s = [25.0, 50.0, 100.0]\nc_d = [2, 3, 4]\ntensile_case = \"tensile-in.toml\"\n{extra}"
