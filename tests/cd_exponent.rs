@@ -105,20 +105,6 @@ fn bonds_are_affine_at_high_frequency_and_floppy_below_k_s_over_eta() {
     assert!(lo[1].0 > lo[0].0, "G'/G_aff at omega 0.3: {lo:?}");
 }
 
-fn csv_rows(path: &str) -> Vec<BTreeMap<String, String>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    lines
-        .map(|l| {
-            head.iter()
-                .cloned()
-                .zip(l.split(',').map(String::from))
-                .collect()
-        })
-        .collect()
-}
-
 /// Weighted least-squares slope of y on x with standard deviations s: (slope, its error).
 fn weighted_slope(x: &[f64], y: &[f64], s: &[f64]) -> (f64, f64) {
     let w: Vec<f64> = s.iter().map(|s| 1.0 / (s * s)).collect();
@@ -136,7 +122,7 @@ fn weighted_slope(x: &[f64], y: &[f64], s: &[f64]) -> (f64, f64) {
 #[test]
 fn the_committed_table_is_what_its_csv_rows_give() {
     let root = env!("CARGO_MANIFEST_DIR");
-    let rows = csv_rows(&format!("{root}/docs/cd-exponent.csv"));
+    let rows = common::csv_rows(&format!("{root}/docs/cd-exponent.csv"));
     let md = std::fs::read_to_string(format!("{root}/docs/cd-exponent.md")).unwrap();
     let f = |r: &BTreeMap<String, String>, k: &str| r[k].parse::<f64>().unwrap();
     let mut groups: BTreeMap<(String, String), Vec<&BTreeMap<String, String>>> = BTreeMap::new();

@@ -1,5 +1,7 @@
 //! The committed study tables are what their scripts wrote, and the README quotes them.
 
+mod common;
+
 use std::path::Path;
 
 fn read(path: &str) -> String {
@@ -43,29 +45,20 @@ fn the_trade_table_has_a_reference_and_at_least_12_settings_and_the_readme_quote
     }
 }
 
-/// The rows of a committed csv (plain, no quoting) as (header, fields).
-fn csv_table(path: &str) -> (Vec<String>, Vec<Vec<String>>) {
-    let text = read(path);
-    let mut lines = text
-        .lines()
-        .map(|l| l.split(',').map(str::to_string).collect());
-    let header: Vec<String> = lines.next().expect("a header");
-    (header, lines.collect())
-}
+/// A resolved-study row (docs/resolved-study.csv) by column name.
+type Row = std::collections::BTreeMap<String, String>;
 
 /// The margin of "HI over LO in `figure`" over the seeds of the resolved study: the higher
 /// sample's lowest value minus the lower's highest (no failure counts as the final strain).
-fn margin(header: &[String], rows: &[Vec<String>], figure: &str, hi: &str, lo: &str) -> f64 {
-    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
-    let (sample, fig, end) = (col("sample"), col(figure), col("final_strain"));
+fn margin(rows: &[Row], figure: &str, hi: &str, lo: &str) -> f64 {
     let values = |s: &str| -> Vec<f64> {
         let v: Vec<f64> = rows
             .iter()
-            .filter(|r| r[sample].eq_ignore_ascii_case(s))
+            .filter(|r| r["sample"].eq_ignore_ascii_case(s))
             .map(|r| {
-                r[fig].parse().unwrap_or_else(|_| {
+                r[figure].parse().unwrap_or_else(|_| {
                     // No failure: the run's end, to 1e-9 (it ends within round-off of it).
-                    let e: f64 = r[end].parse().unwrap();
+                    let e: f64 = r["final_strain"].parse().unwrap();
                     (e * 1e9).round() / 1e9
                 })
             })
@@ -80,7 +73,10 @@ fn margin(header: &[String], rows: &[Vec<String>], figure: &str, hi: &str, lo: &
 
 #[test]
 fn the_resolved_study_table_is_its_csv_and_separates_the_samples_by_the_seed_spread() {
-    let (header, rows) = csv_table("docs/resolved-study.csv");
+    let rows = common::csv_rows(&format!(
+        "{}/docs/resolved-study.csv",
+        env!("CARGO_MANIFEST_DIR")
+    ));
     let md = read("docs/resolved-study.md");
     // Each ordering row of the table ("| text: figure HI a-b against LO c-d | margin |
     // yes/no |") says what the csv gives.
@@ -89,7 +85,7 @@ fn the_resolved_study_table_is_its_csv_and_separates_the_samples_by_the_seed_spr
         let cells: Vec<&str> = line.split('|').map(str::trim).collect();
         let what: Vec<&str> = cells[1].rsplit(": ").next().unwrap().split(' ').collect();
         let (fig, hi, lo) = (what[0], what[1], what[4]);
-        let m = margin(&header, &rows, fig, hi, lo);
+        let m = margin(&rows, fig, hi, lo);
         let said: f64 = cells[2].parse().unwrap();
         assert!(
             (m - said).abs() <= 1e-3 * m.abs().max(1e-3),
@@ -124,12 +120,11 @@ fn the_resolved_study_table_is_its_csv_and_separates_the_samples_by_the_seed_spr
     // And no film fails by strain 1.5 although a quarter of AD3's bonds break: on the
     // resolved film the networks soften rather than snap (README, "What failure is in this
     // model").
-    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     for r in &rows {
-        assert_eq!(r[col("failure_strain")], "", "{r:?} fails");
-        if r[col("sample")] == "ad3" {
-            let broken: f64 = r[col("broken_at_end")].parse().unwrap();
-            assert!(broken > 0.2, "AD3 seed {}: {broken} broken", r[col("seed")]);
+        assert_eq!(r["failure_strain"], "", "{r:?} fails");
+        if r["sample"] == "ad3" {
+            let broken: f64 = r["broken_at_end"].parse().unwrap();
+            assert!(broken > 0.2, "AD3 seed {}: {broken} broken", r["seed"]);
         }
     }
     assert!(read("README.md").contains("docs/resolved-study.md"));

@@ -292,14 +292,14 @@ fn running_mean(strain: &[f64], stress: &[f64]) -> (Vec<f64>, Vec<f64>) {
 fn curve_figures(dir: &Path) -> lhmm::continuum::curve::CurveFigures {
     let text = std::fs::read_to_string(dir.join("tensile.csv")).unwrap();
     let mut points = lhmm::continuum::curve::CurveFigures::parse_csv(&text).unwrap();
-    if let Ok(diag) = std::fs::read_to_string(dir.join("tensile-diagnostics.csv")) {
-        let mut lines = diag.lines();
-        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let col = header.iter().position(|h| *h == "min_width_particles");
-        let rows: Vec<&str> = lines.collect();
-        if let (Some(col), true) = (col, rows.len() == points.len()) {
-            for (p, r) in points.iter_mut().zip(rows) {
-                p.narrowest = r.split(',').nth(col).unwrap().parse().unwrap();
+    let diag = dir.join("tensile-diagnostics.csv");
+    if diag.exists() {
+        if let Some(w) = csv(&diag)
+            .remove("min_width_particles")
+            .filter(|w| w.len() == points.len())
+        {
+            for (p, w) in points.iter_mut().zip(w) {
+                p.narrowest = w;
             }
         }
     }

@@ -195,3 +195,18 @@ omegas = [{omega:?}]
 "#
     )
 }
+
+/// The rows of a committed csv (plain, no quoting), each as its fields by column name.
+pub fn csv_rows(path: &str) -> Vec<std::collections::BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .map(|l| {
+            head.iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
