@@ -41,16 +41,20 @@ function value(line) { sub(/^[^ ]+( [^ ]+)*   */, "", line); return line }  # af
     if (match($0, /; [0-9]+ SAOS/)) { saos[nk] = substr($0, RSTART + 2) + 0 }
     if (match($0, /<= [0-9]+ formation/)) { form[nk] = substr($0, RSTART + 3) + 0 }
 }
+# The model's measured constants (one place): the micro rate per core when -v rate is 0
+# (scripts/bench-network, one idle core), the macro rate per macro rank (scripts/bench-macro)
+# and the exchange's cost per worker and interval [s].
+BEGIN { RATE2 = 1.3e6; RATE3 = 2.4e5; MACRORATE = 8.25e5; MSGCOST = 2e-6 }
 # Tensile, per coupling interval (synchronous): the micro boxes of the busiest rank,
-# ceil(M/R), each its steps plus an overhead of -v overhead particle-steps per particle
-# and interval (0 since the boxes keep their neighbour lists across intervals); the macro steps on the macro ranks (one per 20 000
-# particles); -v msgcost seconds per worker for the exchange.
+# ceil(M/R), each its steps (no per-interval overhead: the boxes keep their neighbour lists
+# across intervals); the macro steps on the macro ranks (one per 20 000 particles); MSGCOST
+# per worker for the exchange.
 function t_tensile(R,   per_box, micro, macro, msg, m) {
     per_box = cost / msims                 # particle-steps per unit time of one box
-    micro = ceil(msims / R) * per_box * ttot * (1 + overhead * ipu * boxn / per_box) / rate
+    micro = ceil(msims / R) * per_box * ttot / rate
     m = ceil(np / 20000)
-    macro = np * (steps > ttot * ipu ? steps : ttot * ipu) / (m * macrorate)
-    msg = ttot * ipu * R * msgcost
+    macro = np * (steps > ttot * ipu ? steps : ttot * ipu) / (m * MACRORATE)
+    msg = ttot * ipu * R * MSGCOST
     return micro + macro + msg
 }
 # Round-robin tasks (lhmm-mpi distributes task t to rank t mod R), cost c[t].
@@ -68,7 +72,7 @@ END {
     if (bad) exit 2
     if (!dim) fail("no dimension in the --check output")
     if (!ntasks) ntasks = memtasks  # scene saos states its tasks on the memory line
-    if (rate == 0) rate = (dim == 3 ? rate3 : rate2)
+    if (rate == 0) rate = (dim == 3 ? RATE3 : RATE2)
     if (scene == "tensile") {
         if (!msims || cost == "" || cost == "unknown" || !ttot || !ipu || !boxn)
             fail("the --check output lacks the micro simulations, cost, simulated time, coupling interval or box size")
