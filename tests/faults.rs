@@ -47,13 +47,13 @@ const POINTS: [Point; 5] = [
     Point {
         name: "checkpoint-write",
         nth: 13,
-        file: "checkpoint-000000000081.h5.tmp",
+        file: "checkpoint-000000000080.h5.tmp",
         every_rank: true,
     },
     Point {
         name: "checkpoint-rename",
         nth: 2,
-        file: "checkpoint-000000000081.h5",
+        file: "checkpoint-000000000080.h5",
         every_rank: false,
     },
     Point {

@@ -4,6 +4,8 @@
 //! outputs) when the film clumps without a remedy. The physics is judged in
 //! tests/continuum_tensile.rs.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -133,4 +135,27 @@ fn a_film_started_in_extension_has_no_start_up_transient() {
     eprintln!("largest |stress_mean / estimate - 1|: rest {rest:.3}, extension {extension:.3}");
     assert!(rest > 0.5, "the impulsive start: {rest}");
     assert!(extension < 0.05, "started in extension: {extension}");
+}
+
+#[test]
+fn a_coupled_film_takes_no_step_at_round_off_where_a_sample_meets_an_update() {
+    // NETWORK_FILM sampled every 0.025 in strain (0.2 in time) and updated every 0.02: the
+    // two clocks meet at every sample, where they differ by an ulp (measured: a step of
+    // 1.1e-16 closed that gap). That step is not taken.
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tensile-scene-round-off");
+    std::fs::create_dir_all(&dir).unwrap();
+    let case = dir.join("network-film.toml");
+    std::fs::write(&case, common::NETWORK_FILM).unwrap();
+    let out = dir.join("out");
+    let _ = std::fs::remove_dir_all(&out);
+    common::run_single_ok(
+        &case,
+        &out,
+        &["tensile.final_strain=0.1", "tensile.sample_strain=0.025"],
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let dt = &s["final"]["dt_range"];
+    let (lo, hi) = (dt[0].as_f64().unwrap(), dt[1].as_f64().unwrap());
+    assert!(lo > 1e-9 * hi, "smallest step {lo:e} of largest {hi:e}");
 }

@@ -56,11 +56,14 @@ pub fn drive<const D: usize>(
     let mut last_log = start;
     let mut steps = 0;
     for (k, &t) in targets.iter().enumerate() {
+        // The coupling's clock and the targets' are computed apart and may differ by an ulp:
+        // an update within round-off of a target is taken there, not after a step of 1e-16.
+        let tol = 1e-12 * t.abs().max(1.0);
         while scene.system().time < t {
             let sys = scene.system();
             let update_at = source.next_update(sys);
-            let stop = if update_at > sys.time {
-                t.min(update_at)
+            let stop = if update_at > sys.time + tol && update_at < t - tol {
+                update_at
             } else {
                 t
             };
@@ -69,7 +72,7 @@ pub fn drive<const D: usize>(
                 Err(e) => return Err(scene.failed(e)),
             };
             let sys = scene.system();
-            if sys.time >= source.next_update(sys) {
+            if sys.time + tol >= source.next_update(sys) {
                 source.update(sys)?;
             }
             scene.stepped(dt, source)?;
