@@ -3,8 +3,10 @@
 //! - the linear moduli by SAOS of their gel/sol networks: the paper's ordering at the top
 //!   frequency, G'(AD3) > G'(AD1) > G'(AD4) > G'(AD2), and AD2 liquid-like (G'' > G' at low
 //!   frequency), each judged beyond the standard errors of the realizations;
-//! - the tensile signatures, read from each run's `tensile.csv` through the curve figures of
-//!   `lhmm::continuum::curve` (failure detected from the curve, not by construction),
+//! - the tensile signatures on the resolved film (12 x 24 macro particles, the semi-implicit
+//!   coupling), read from each run's `tensile.csv` through the curve figures of
+//!   `lhmm::continuum::curve` (failure detected from the curve, not by construction): the
+//!   orderings that `docs/resolved-study.md` finds separated over seeds 1-3, on seed 1;
 //!   and the figures of `scripts/plot` drawn from the four runs.
 
 mod common;
@@ -99,7 +101,8 @@ fn tensile_signatures_of_ad1_to_ad4() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let tmp = std::env::temp_dir().join(format!("lhmm-psa-tensile-{}", std::process::id()));
     let samples = ["ad1", "ad2", "ad3", "ad4"];
-    // The four quick cases at once, one rank each (the 2 cores are shared).
+    // The four quick cases at once, one rank each (the 2 cores are shared; about 2 minutes
+    // of one core each).
     std::thread::scope(|scope| {
         for s in samples {
             let (root, tmp) = (&root, &tmp);
@@ -117,92 +120,91 @@ fn tensile_signatures_of_ad1_to_ad4() {
         eprintln!("{s}: {f:?}");
     }
     let [ad1, ad2, ad3, ad4] = [&curves[0], &curves[1], &curves[2], &curves[3]];
+    let index = |s: &str| samples.iter().position(|x| *x == s).unwrap();
 
-    // AD2 carries the least stress: its peak is below every other sample's.
-    for (s, other) in [("ad1", ad1), ("ad3", ad3), ("ad4", ad4)] {
+    // The orderings of docs/resolved-study.md (seeds 1-3 of these cases), each of which the
+    // seed spread separates there; here on seed 1. The peaks follow G' at the top
+    // frequency: AD3 > AD1 > AD4 > AD2 (study margins 164, 7.9, 13.9 on peaks of 53-264).
+    for [hi, lo] in [["ad3", "ad1"], ["ad1", "ad4"], ["ad4", "ad2"]] {
+        let (a, b) = (&curves[index(hi)].1, &curves[index(lo)].1);
         assert!(
-            ad2.1.peak_stress < 0.85 * other.1.peak_stress,
-            "AD2's peak {} not below {s}'s {}",
-            ad2.1.peak_stress,
-            other.1.peak_stress
+            a.peak_stress > b.peak_stress,
+            "peak {hi} {} not above {lo} {}",
+            a.peak_stress,
+            b.peak_stress
         );
     }
-    // AD3 has the highest stress at small strain (0.2): over 3x the others'.
+    // AD3 has the highest onset stress: at strain 0.2 over 2.5x each other's (study: 2.9-3.1x
+    // AD1's).
     let small = |c: &(Vec<Point>, CurveFigures)| stress_at(&c.0, 0.2);
     for (s, other) in [("ad1", ad1), ("ad2", ad2), ("ad4", ad4)] {
         assert!(
-            small(ad3) > 3.0 * small(other),
+            small(ad3) > 2.5 * small(other),
             "AD3 at strain 0.2: {} vs {s} {}",
             small(ad3),
             small(other)
         );
     }
-    // AD3 fails, and its network carries the failure: the broken-bond fraction at failure
-    // is over 3x that at the peak (curve::FailureMode::Network). Its micro boxes lose their
-    // network stress in extension first of the four (tests/network_extension.rs); in the
-    // film that loss shows when the neck has strained them far enough.
-    let f3 = ad3.1.failure_strain.expect("AD3 fails within the run");
-    assert_eq!(
-        ad3.1.failure_mode,
-        Some(FailureMode::Network),
-        "{:?}",
-        ad3.1
-    );
-    assert!(
-        ad3.1.broken_at_failure > 3.0 * ad3.1.broken_at_peak && ad3.1.broken_at_failure > 0.1,
-        "AD3's bonds at failure {} vs at the peak {}",
-        ad3.1.broken_at_failure,
-        ad3.1.broken_at_peak
-    );
-    // AD3 fails first: any other sample's load loss comes later (with the solvent in stress
-    // form, AD2's sparse network also breaks, at strain 1.45 with 74% of its bonds, and
-    // AD1 and AD4 pinch their under-resolved necks at 1.30 and 1.35; README, "The PSA
-    // study").
-    for (s, other) in [("ad1", ad1), ("ad2", ad2), ("ad4", ad4)] {
-        if let Some(f) = other.1.failure_strain {
-            assert!(f > f3, "{s} fails at {f}, before AD3 ({f3}): {:?}", other.1);
-        }
+    // How much of its peak each keeps (the lowest smoothed stress after it over the peak):
+    // AD1 the most sustained plateau, then AD4, AD3, AD2 (study margins 0.074, 0.119,
+    // 0.066), and AD1 above half its peak.
+    for [hi, lo] in [["ad1", "ad4"], ["ad4", "ad3"], ["ad3", "ad2"]] {
+        let (a, b) = (&curves[index(hi)].1, &curves[index(lo)].1);
+        assert!(
+            a.level_ratio > b.level_ratio,
+            "level ratio {hi} {} not above {lo} {}",
+            a.level_ratio,
+            b.level_ratio
+        );
     }
-    eprintln!(
-        "failure strains: AD3 {f3}, AD4 {:?} {:?}, AD1 {:?} {:?}",
-        ad4.1.failure_strain, ad4.1.failure_mode, ad1.1.failure_strain, ad1.1.failure_mode
-    );
-    // AD1 holds a sustained level: from strain 0.1 to 80% of its failure strain (or of the
-    // run) its smoothed stress stays above half its peak.
     assert!(
         ad1.1.level_ratio > 0.5,
         "AD1 level ratio {}",
         ad1.1.level_ratio
     );
-    // AD2, liquid-like, keeps the least of its peak: its level ratio is the lowest.
-    for (s, other) in [("ad1", ad1), ("ad3", ad3), ("ad4", ad4)] {
+    // AD3's is the network that degrades: a quarter of its bonds broken by 1.5 (study
+    // 0.24-0.25) against under 1% for AD1 and AD4; AD2's few bonds mostly break (0.74-0.76).
+    // Its boxes lose their network stress in extension first of the four
+    // (tests/network_extension.rs), and the film's load goes late: AD3 is the only sample
+    // that may fail by strain 1.5, and then by its network (this seed: at 1.45; the
+    // study's seeds end at 0.44-0.70 of their maximum stress (1 + strain)^2, just above the
+    // rule's half). AD1, AD2 and AD4 do not fail by 1.5 (README, "What failure is in this
+    // model").
+    let broken = |c: &(Vec<Point>, CurveFigures)| c.1.broken_at_failure;
+    assert!(broken(ad3) > 0.15, "AD3's bonds broken: {}", broken(ad3));
+    for (s, other) in [("ad1", ad1), ("ad4", ad4)] {
         assert!(
-            ad2.1.level_ratio < other.1.level_ratio,
-            "AD2's level ratio {} not below {s}'s {}",
-            ad2.1.level_ratio,
-            other.1.level_ratio
+            broken(other) < 0.05,
+            "{s}'s bonds broken at 1.5: {}",
+            broken(other)
+        );
+    }
+    assert!(
+        broken(ad2) > 0.5,
+        "AD2's bonds broken at 1.5: {}",
+        broken(ad2)
+    );
+    for (s, other) in [("ad1", ad1), ("ad2", ad2), ("ad4", ad4)] {
+        assert!(other.1.failure_strain.is_none(), "{s} fails: {:?}", other.1);
+    }
+    if let Some(f) = ad3.1.failure_strain {
+        assert!(
+            f > 1.2 && ad3.1.failure_mode == Some(FailureMode::Network),
+            "AD3 fails at {f} by {:?}",
+            ad3.1.failure_mode
         );
     }
     // The width is kinematic, whatever the material: the 2D film keeps its area (at Mach
-    // <= 0.1 its density changes by under 3%), so until failure each sample's mid-height
-    // width d/d0 stays within the neck's shape of L0/L = 1/(1 + strain) to strain 1 (or 80% of
-    // its failure strain). This is
-    // why the paper's "AD2 contracts most" is not a property of this model (README, "The PSA
-    // study"): at equal strain the four widths differ by less than their seed scatter.
-    for (s, (points, f)) in samples.iter().zip(&curves) {
-        // Up to 80% of the failure strain (the window of the level ratio): a network that
-        // breaks necks locally just before (AD3 on one realization: 0.74 at strain 0.875
-        // of a failure at 0.95).
-        let until = (0.8 * f.failure_strain.unwrap_or(f64::INFINITY)).min(1.0);
-        for p in points
-            .iter()
-            .filter(|p| p.strain > 0.0 && p.strain <= until)
-        {
+    // <= 0.1 its density changes by under 3%), so each sample's mid-height width d/d0
+    // stays within the neck's shape of L0/L = 1/(1 + strain) to strain 1 (study: 0.876-1.007
+    // over the 12 runs). This is why the paper's "AD2 contracts most" is not a property of
+    // this model (README, "The PSA study"): the four widths differ by less than their seed
+    // scatter.
+    for (s, (points, _)) in samples.iter().zip(&curves) {
+        for p in points.iter().filter(|p| p.strain > 0.0 && p.strain <= 1.0) {
             let kinematic = p.width_ratio * (1.0 + p.strain);
-            // 0.82 held on one noise realization; on another (the micro boxes keeping their
-            // neighbour lists across intervals) AD3 reached 0.817 at strain 0.725.
             assert!(
-                (0.80..1.08).contains(&kinematic),
+                (0.85..1.03).contains(&kinematic),
                 "{s}: d/d0 (1 + strain) = {kinematic} at strain {}",
                 p.strain
             );
