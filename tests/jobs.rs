@@ -752,7 +752,7 @@ fn the_psa_production_jobs_render_for_every_case() {
             "--max-time",
             "00:12:00",
             "--rate",
-            "2e5",
+            "1e4",
             "--binary",
             BIN,
         ],
