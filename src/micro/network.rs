@@ -297,13 +297,14 @@ impl<const D: usize> MicroModel<D> for Network<D> {
                 "network: span must be positive, got {span}"
             )));
         }
-        // Whole steps no longer than the stable dt, exactly filling the span.
-        let steps = ((span / self.dt_max) * (1.0 - 1e-12)).ceil().max(1.0);
+        // Whole steps no longer than the stable dt, exactly filling the span; under a steep
+        // gradient the imposed flow's sound limit is the lower one.
+        let dt_max = self.dt_max.min(self.system.flow_cfl(grad));
+        let steps = ((span / dt_max) * (1.0 - 1e-12)).ceil().max(1.0);
         let n = crate::sdpd::timestep::step_count(steps).ok_or_else(|| {
             Error::numerics(format!(
-                "network: a span of {span:.4e} needs {steps:.3e} steps of dt = {:.4e}, above \
-                 the limit of {} steps",
-                self.dt_max,
+                "network: a span of {span:.4e} needs {steps:.3e} steps of dt = {dt_max:.4e}, \
+                 above the limit of {} steps",
                 crate::sdpd::timestep::MAX_STEPS
             ))
         })? as usize;
@@ -593,6 +594,28 @@ mod tests {
 
     fn word<'a>(st: &'a mut ModelState, name: &str) -> &'a mut Vec<u64> {
         &mut st.words.iter_mut().find(|(n, _)| n == name).unwrap().1
+    }
+
+    /// A box under a macro gradient steep enough that its at-rest step breaks the sound
+    /// limit with the imposed flow (at a production film's clamp corner: |L| h = 46 against
+    /// c = 10) steps below it instead of stopping.
+    #[test]
+    fn a_steep_gradient_shortens_the_boxs_step() {
+        let mut net = Network::new(fluid_box(12, 2, 0.01), params(), 5, 1).unwrap();
+        net.form().unwrap();
+        let steep = Matrix::<2>::new(0.0, 25.0, 0.0, 0.0);
+        let limit = net.system.flow_cfl(&steep);
+        // At dt 0.01 the in-run check (dt <= 2 x the limit with the speeds present) fails.
+        assert!(net.dt_max > crate::sdpd::system::CFL_TOLERANCE * limit, "{limit}");
+        let (span, before) = (0.08, net.cost());
+        net.advance(&steep, span).expect("the box steps within its flow's limit");
+        let steps = (span / limit).ceil() as u64;
+        assert_eq!(net.cost() - before, steps * net.system.particles.len() as u64);
+        assert!(net.system.dt() <= limit);
+        // At rest it keeps its own step.
+        let rest = Matrix::<2>::zeros();
+        net.advance(&rest, span).unwrap();
+        assert_eq!(net.system.dt(), span / (span / net.dt_max).round());
     }
 
     #[test]

@@ -136,6 +136,15 @@ impl<const D: usize> System<D> {
         self.exp_grad = expm(&(self.grad * dt));
     }
 
+    /// The sound limit CFL_FACTOR h / (c + |L| h) under an imposed gradient `grad` [time]:
+    /// the imposed flow adds its relative speed across h to the sound speed, as the in-run
+    /// check does ([`Self::step`]). A box driven by a steep macro gradient (a clamp corner)
+    /// must step below its at-rest step.
+    pub fn flow_cfl(&self, grad: &Matrix<D>) -> f64 {
+        let h = self.fluid.kernel.support();
+        super::timestep::CFL_FACTOR * h / (self.fluid.eos.c + grad.norm() * h)
+    }
+
     /// Imposed velocity gradient L (L_ab = d v_a / d x_b).
     pub fn gradient(&self) -> &Matrix<D> {
         &self.grad
