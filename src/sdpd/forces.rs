@@ -66,7 +66,6 @@ pub fn pair_forces<const D: usize>(
     mut rng: Option<&mut Stream>,
     mut virial: Option<&mut PairVirial<D>>,
 ) {
-    p.force.fill(Vector::<D>::zeros());
     if let Some(v) = virial.as_deref_mut() {
         *v = PairVirial::default();
     }
@@ -75,14 +74,7 @@ pub fn pair_forces<const D: usize>(
     }
     let inv_sqrt_dt = 1.0 / dt.sqrt();
     let shear_free = grad.iter().all(|&x| x == 0.0);
-    // Per-particle p/d^2 and 1/d, so the pair loop multiplies instead of dividing.
-    let p_d2: Vec<f64> = p
-        .pressure
-        .iter()
-        .zip(&p.density)
-        .map(|(pr, d)| pr / (d * d))
-        .collect();
-    let inv_d: Vec<f64> = p.density.iter().map(|d| 1.0 / d).collect();
+    let mut side = PairSide::of(p);
     let gauss = Ziggurat::get();
     // The pair arrays are zipped rather than indexed, which drops their bounds checks.
     let per_pair = pairs.i.iter().zip(&pairs.j).zip(&pairs.rij);
@@ -94,13 +86,14 @@ pub fn pair_forces<const D: usize>(
             Vector::<D>::zeros()
         };
 
-        let fp = rij * ((p_d2[i] + p_d2[j]) * f);
+        let (a, b) = (&side[i], &side[j]);
+        let fp = rij * ((a.p_d2 + b.p_d2) * f);
 
-        let mut vij = p.vel[i] - p.vel[j];
+        let mut vij = a.vel - b.vel;
         if !shear_free {
             vij += grad * rij;
         }
-        let w = f * inv_d[i] * inv_d[j];
+        let w = f * a.inv_d * b.inv_d;
         let (fa, fb) = pair_friction(&fluid.friction, w, &vij, &e);
 
         let mut total = fp + fa + fb;
@@ -110,8 +103,8 @@ pub fn pair_forces<const D: usize>(
         if let Some(fr) = &fr {
             total += fr.total();
         }
-        p.force[i] += total;
-        p.force[j] -= total;
+        side[i].force += total;
+        side[j].force -= total;
         if let Some(v) = virial.as_deref_mut() {
             v.pressure += fp * rij.transpose();
             v.viscous += newtonian_virial(&fa, &fb, &rij);
@@ -119,5 +112,40 @@ pub fn pair_forces<const D: usize>(
                 v.noise += fr.virial(&rij);
             }
         }
+    }
+    for (force, s) in p.force.iter_mut().zip(&side) {
+        *force = s.force;
+    }
+}
+
+/// What the pair loop reads and writes of one particle, in one 64-byte record (a cache
+/// line): a pair touches two lines instead of the eight of separate velocity, p/d^2, 1/d
+/// and force arrays, and checks four bounds instead of eight. The forces are summed in the
+/// same order as before, so the results are the same bits.
+#[derive(Debug, Clone, Copy)]
+#[repr(align(64))]
+struct PairSide<const D: usize> {
+    /// Peculiar velocity u [length/time].
+    vel: Vector<D>,
+    /// p/d^2, so the pair loop multiplies instead of dividing.
+    p_d2: f64,
+    /// 1/d.
+    inv_d: f64,
+    /// Sum of the pair forces on the particle so far.
+    force: Vector<D>,
+}
+
+impl<const D: usize> PairSide<D> {
+    /// The records of all particles, forces zero.
+    fn of(p: &Particles<D>) -> Vec<Self> {
+        let per_particle = p.vel.iter().zip(&p.pressure).zip(&p.density);
+        per_particle
+            .map(|((&vel, pr), d)| PairSide {
+                vel,
+                p_d2: pr / (d * d),
+                inv_d: 1.0 / d,
+                force: Vector::<D>::zeros(),
+            })
+            .collect()
     }
 }
