@@ -606,11 +606,18 @@ mod tests {
         let steep = Matrix::<2>::new(0.0, 25.0, 0.0, 0.0);
         let limit = net.system.flow_cfl(&steep);
         // At dt 0.01 the in-run check (dt <= 2 x the limit with the speeds present) fails.
-        assert!(net.dt_max > crate::sdpd::system::CFL_TOLERANCE * limit, "{limit}");
+        assert!(
+            net.dt_max > crate::sdpd::system::CFL_TOLERANCE * limit,
+            "{limit}"
+        );
         let (span, before) = (0.08, net.cost());
-        net.advance(&steep, span).expect("the box steps within its flow's limit");
+        net.advance(&steep, span)
+            .expect("the box steps within its flow's limit");
         let steps = (span / limit).ceil() as u64;
-        assert_eq!(net.cost() - before, steps * net.system.particles.len() as u64);
+        assert_eq!(
+            net.cost() - before,
+            steps * net.system.particles.len() as u64
+        );
         assert!(net.system.dt() <= limit);
         // At rest it keeps its own step.
         let rest = Matrix::<2>::zeros();
