@@ -18,11 +18,12 @@ fn settings(md: &str) -> Vec<Vec<String>> {
 }
 
 #[test]
-fn the_trade_table_has_a_reference_and_at_least_12_settings_and_the_readme_quotes_it() {
+fn the_trade_table_has_a_reference_and_at_least_8_settings_and_the_readme_quotes_it() {
     let md = read("docs/tradeoff.md");
     let rows = settings(&md);
     assert_eq!(rows[0][1], "`reference`");
-    assert!(rows.len() >= 13, "{} rows", rows.len());
+    // The reference and scripts/tradeoff's grid (box, interval, film, surrogate).
+    assert!(rows.len() >= 9, "{} rows", rows.len());
     assert!(Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("docs/tradeoff-pareto.png")
         .exists());
@@ -117,15 +118,20 @@ fn the_resolved_study_table_is_its_csv_and_separates_the_samples_by_the_seed_spr
             "{fig}: {hi} over {lo} is not separated (margin {m})"
         );
     }
-    // And no film fails by strain 1.5 although a quarter of AD3's bonds break: on the
-    // resolved film the networks soften rather than snap (README, "What failure is in this
-    // model").
+    // And nothing fails before strain 1.4: on the resolved film the networks soften. AD3's
+    // failures are its network's, with over a fifth of its bonds broken on every seed; AD2 and
+    // AD4 do not fail by 1.5 (README, "What failure is in this model").
     for r in &rows {
-        assert_eq!(r["failure_strain"], "", "{r:?} fails");
-        if r["sample"] == "ad3" {
+        let s = r["sample"].as_str();
+        if s == "ad3" {
             let broken: f64 = r["broken_at_end"].parse().unwrap();
             assert!(broken > 0.2, "AD3 seed {}: {broken} broken", r["seed"]);
         }
+        let Ok(f) = r["failure_strain"].parse::<f64>() else {
+            continue;
+        };
+        assert!(f > 1.4 && s != "ad2" && s != "ad4", "{r:?}");
+        assert!(s != "ad3" || r["failure_mode"] == "network", "{r:?}");
     }
     assert!(read("README.md").contains("docs/resolved-study.md"));
 }

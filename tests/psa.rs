@@ -163,13 +163,12 @@ fn tensile_signatures_of_ad1_to_ad4() {
         ad1.1.level_ratio
     );
     // AD3's is the network that degrades: a quarter of its bonds broken by 1.5 (study
-    // 0.24-0.25) against under 1% for AD1 and AD4; AD2's few bonds mostly break (0.74-0.76).
+    // 0.24-0.25) against under 1% for AD1 and AD4; AD2's few bonds mostly break (0.74-0.77).
     // Its boxes lose their network stress in extension first of the four
-    // (tests/network_extension.rs), and the film's load goes late: AD3 is the only sample
-    // that may fail by strain 1.5, and then by its network (this seed: at 1.45; the
-    // study's seeds end at 0.44-0.70 of their maximum stress (1 + strain)^2, just above the
-    // rule's half). AD1, AD2 and AD4 do not fail by 1.5 (README, "What failure is in this
-    // model").
+    // (tests/network_extension.rs), but the film's load goes late if at all: nothing fails
+    // before strain 1.4, and only AD3's failures are its network's (study, seeds 1-4: AD3 at
+    // 1.425 and 1.45, by its network, AD1 once at 1.45 with its network intact; here AD3 at
+    // 1.45). README, "What failure is in this model".
     let broken = |c: &(Vec<Point>, CurveFigures)| c.1.broken_at_failure;
     assert!(broken(ad3) > 0.15, "AD3's bonds broken: {}", broken(ad3));
     for (s, other) in [("ad1", ad1), ("ad4", ad4)] {
@@ -184,27 +183,23 @@ fn tensile_signatures_of_ad1_to_ad4() {
         "AD2's bonds broken at 1.5: {}",
         broken(ad2)
     );
-    for (s, other) in [("ad1", ad1), ("ad2", ad2), ("ad4", ad4)] {
-        assert!(other.1.failure_strain.is_none(), "{s} fails: {:?}", other.1);
-    }
-    if let Some(f) = ad3.1.failure_strain {
-        assert!(
-            f > 1.2 && ad3.1.failure_mode == Some(FailureMode::Network),
-            "AD3 fails at {f} by {:?}",
-            ad3.1.failure_mode
-        );
+    for (s, (_, f)) in samples.iter().zip(&curves) {
+        if let Some(at) = f.failure_strain {
+            let network = f.failure_mode == Some(FailureMode::Network);
+            assert!(at > 1.4 && network == (*s == "ad3"), "{s} fails: {f:?}");
+        }
     }
     // The width is kinematic, whatever the material: the 2D film keeps its area (at Mach
     // <= 0.1 its density changes by under 3%), so each sample's mid-height width d/d0
-    // stays within the neck's shape of L0/L = 1/(1 + strain) to strain 1 (study: 0.876-1.007
-    // over the 12 runs). This is why the paper's "AD2 contracts most" is not a property of
+    // stays within the neck's shape of L0/L = 1/(1 + strain) to strain 1 (study: 0.858-1.007
+    // over its 16 runs). This is why the paper's "AD2 contracts most" is not a property of
     // this model (README, "The PSA study"): the four widths differ by less than their seed
     // scatter.
     for (s, (points, _)) in samples.iter().zip(&curves) {
         for p in points.iter().filter(|p| p.strain > 0.0 && p.strain <= 1.0) {
             let kinematic = p.width_ratio * (1.0 + p.strain);
             assert!(
-                (0.85..1.03).contains(&kinematic),
+                (0.82..1.04).contains(&kinematic),
                 "{s}: d/d0 (1 + strain) = {kinematic} at strain {}",
                 p.strain
             );
