@@ -33,6 +33,14 @@ fn the_trade_table_has_a_reference_and_at_least_8_settings_and_the_readme_quotes
         .lines()
         .filter(|l| l.starts_with("- screening") || l.starts_with("- publication"))
     {
+        if line.ends_with("none of the settings qualifies.") {
+            let kind = line.split(' ').nth(1).unwrap();
+            assert!(
+                readme.contains(&format!("for {kind} no setting qualifies")),
+                "README does not say that no setting qualifies for {kind}"
+            );
+            continue;
+        }
         let name = line.split('`').nth(1).expect("a setting in backquotes");
         let row = rows
             .iter()
