@@ -122,18 +122,18 @@ fn tensile_signatures_of_ad1_to_ad4() {
     let [ad1, ad2, ad3, ad4] = [&curves[0], &curves[1], &curves[2], &curves[3]];
     let index = |s: &str| samples.iter().position(|x| *x == s).unwrap();
 
-    // The orderings of docs/resolved-study.md (seeds 1-3 of these cases), each of which the
-    // seed spread separates there; here on seed 1. The peaks follow G' at the top
-    // frequency: AD3 > AD1 > AD4 > AD2 (study margins 164, 7.9, 13.9 on peaks of 53-264).
-    for [hi, lo] in [["ad3", "ad1"], ["ad1", "ad4"], ["ad4", "ad2"]] {
-        let (a, b) = (&curves[index(hi)].1, &curves[index(lo)].1);
-        assert!(
-            a.peak_stress > b.peak_stress,
-            "peak {hi} {} not above {lo} {}",
-            a.peak_stress,
-            b.peak_stress
-        );
-    }
+    // The orderings of docs/resolved-study.md (seeds 1-4 of these cases), each of which the
+    // seed spread separates there; here on seed 1.
+    let ordered = |what: &str, figure: fn(&CurveFigures) -> f64, pairs: [[&str; 2]; 3]| {
+        for [hi, lo] in pairs {
+            let (a, b) = (figure(&curves[index(hi)].1), figure(&curves[index(lo)].1));
+            assert!(a > b, "{what}: {hi} {a} not above {lo} {b}");
+        }
+    };
+    // The peaks follow G' at the top frequency: AD3 > AD1 > AD4 > AD2 (study margins 163.8,
+    // 7.3, 13.9 on peaks of 53-264).
+    let peaks = [["ad3", "ad1"], ["ad1", "ad4"], ["ad4", "ad2"]];
+    ordered("peak", |f| f.peak_stress, peaks);
     // AD3 has the highest onset stress: at strain 0.2 over 2.5x each other's (study: 2.9-3.1x
     // AD1's).
     let small = |c: &(Vec<Point>, CurveFigures)| stress_at(&c.0, 0.2);
@@ -146,17 +146,10 @@ fn tensile_signatures_of_ad1_to_ad4() {
         );
     }
     // How much of its peak each keeps (the lowest smoothed stress after it over the peak):
-    // AD1 the most sustained plateau, then AD4, AD3, AD2 (study margins 0.074, 0.119,
-    // 0.066), and AD1 above half its peak.
-    for [hi, lo] in [["ad1", "ad4"], ["ad4", "ad3"], ["ad3", "ad2"]] {
-        let (a, b) = (&curves[index(hi)].1, &curves[index(lo)].1);
-        assert!(
-            a.level_ratio > b.level_ratio,
-            "level ratio {hi} {} not above {lo} {}",
-            a.level_ratio,
-            b.level_ratio
-        );
-    }
+    // AD1 the most sustained plateau, then AD4, AD3, AD2 (study margins 0.067, 0.105,
+    // 0.067), and AD1 above half its peak.
+    let plateaus = [["ad1", "ad4"], ["ad4", "ad3"], ["ad3", "ad2"]];
+    ordered("level ratio", |f| f.level_ratio, plateaus);
     assert!(
         ad1.1.level_ratio > 0.5,
         "AD1 level ratio {}",
