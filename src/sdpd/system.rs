@@ -141,8 +141,14 @@ impl<const D: usize> System<D> {
     /// check does ([`Self::step`]). A box driven by a steep macro gradient (a clamp corner)
     /// must step below its at-rest step.
     pub fn flow_cfl(&self, grad: &Matrix<D>) -> f64 {
+        self.sound_limit(grad, 0.0)
+    }
+
+    /// CFL_FACTOR h / (c + umax + |L| h): the sound limit with a peculiar speed `umax` and the
+    /// imposed gradient `grad` [time].
+    fn sound_limit(&self, grad: &Matrix<D>, umax: f64) -> f64 {
         let h = self.fluid.kernel.support();
-        super::timestep::CFL_FACTOR * h / (self.fluid.eos.c + grad.norm() * h)
+        super::timestep::CFL_FACTOR * h / (self.fluid.eos.c + umax + grad.norm() * h)
     }
 
     /// Imposed velocity gradient L (L_ab = d v_a / d x_b).
@@ -391,8 +397,7 @@ impl<const D: usize> System<D> {
             .iter()
             .map(|u| u.norm())
             .fold(0.0, f64::max);
-        let speed = self.fluid.eos.c + umax + self.grad.norm() * h;
-        let limit = super::timestep::CFL_FACTOR * h / speed;
+        let limit = self.sound_limit(&self.grad, umax);
         if self.dt > CFL_TOLERANCE * limit {
             return Err(Error::numerics(format!(
                 "time step {:.4e} is above the CFL limit {limit:.4e} at step {}, time {:.4} \

@@ -96,7 +96,8 @@ pub fn limit_keys(which: &str) -> &'static str {
 /// The individual limits [time].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
-    /// Sound: CFL_FACTOR h / (c + |L| h), with the imposed flow's relative speed |L| h.
+    /// Sound at rest: CFL_FACTOR h / c. An imposed gradient L lowers it to CFL_FACTOR h /
+    /// (c + |L| h) (`System::flow_cfl`), which a micro box takes per interval.
     pub cfl: f64,
     /// Momentum diffusion: VISCOUS_FACTOR h^2 rho0 / eta.
     pub viscous: f64,
