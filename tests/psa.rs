@@ -6,7 +6,7 @@
 //! - the tensile signatures on the resolved film (12 x 24 macro particles, the semi-implicit
 //!   coupling), read from each run's `tensile.csv` through the curve figures of
 //!   `lhmm::continuum::curve` (failure detected from the curve, not by construction): the
-//!   orderings that `docs/resolved-study.md` finds separated over seeds 1-3, on seed 1;
+//!   orderings that `docs/resolved-study.md` finds separated over seeds 1-4, on seed 1;
 //!   and the figures of `scripts/plot` drawn from the four runs.
 
 mod common;
