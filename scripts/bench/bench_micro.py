@@ -251,6 +251,8 @@ def run_ours(args, sysp, dt, steps, wdir):
         rows = len(temps)
         mean_t, sem_t = mean_and_sem(temps)
     summary_t = (summary.get("final") or {}).get("mean_kinetic_temperature")
+    # Where the time went: the step's phases (summary.json's replica timings), in seconds.
+    phases = ((summary.get("replica_results") or [{}])[0]).get("timings") or {}
     if mean_t is None:
         mean_t = summary_t
     return {
@@ -263,6 +265,7 @@ def run_ours(args, sysp, dt, steps, wdir):
         "temperature_sem": sem_t,
         "summary_mean_kinetic_temperature": summary_t,
         "thermo_rows": rows,
+        "phase_seconds": phases,
     }
 
 
@@ -307,6 +310,10 @@ def main():
     ap.add_argument("--lmp", default=None, help="LAMMPS executable")
     ap.add_argument("--lmp-libdir", default=None, help="directory with the libmpi.so.12 that lmp links")
     ap.add_argument("--ours", default=None, help="default: <root>/target/release/lhmm-mpi")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="run each pair of codes N times, alternating which goes first, and report "
+                         "the median and range of the paired ratios (this VM's speed drifts by "
+                         "tens of percent between runs)")
     ap.add_argument("--merge", action="store_true",
                     help="keep the rows of an earlier bench.json in --out that this run does not redo")
     args = ap.parse_args()
@@ -334,11 +341,12 @@ def main():
             if dts_filter and not any(abs(dt - x) < 1e-12 for x in dts_filter):
                 continue
             steps = int(round(t_sim / dt))
-            for code in codes:
-                tag = f"{name}-dt{dt:g}-n{steps}"
+            for rep, code in ((k, c) for k in range(max(args.repeat, 1))
+                              for c in (codes if k % 2 == 0 else codes[::-1])):
+                tag = f"{name}-dt{dt:g}-n{steps}" + (f"-r{rep}" if args.repeat > 1 else "")
                 log(f"[bench-micro] {code:6s} {name} dt={dt:g} steps={steps} N={sysp['particles']} ...")
                 row = {"system": name, "dim": sysp["dim"], "particles": sysp["particles"], "dt": dt,
-                       "steps": steps, "simulated_time": steps * dt, "code": code,
+                       "steps": steps, "simulated_time": steps * dt, "code": code, "repeat": rep,
                        "load_before": loadavg()}
                 try:
                     if code == "lammps":
@@ -349,6 +357,12 @@ def main():
                     row["status"] = "ok"
                     log(f"[bench-micro]        {fmt(r['particle_steps_per_second'], ',.0f')} particle-steps/s, "
                         f"mean T {fmt(r['mean_kinetic_temperature'], '.4f')}")
+                    phases = r.get("phase_seconds") or {}
+                    total = sum(phases.values())
+                    if total > 0:
+                        shares = sorted(phases.items(), key=lambda kv: -kv[1])
+                        log("[bench-micro]        phases: " + ", ".join(
+                            f"{k} {100 * v / total:.0f}%" for k, v in shares if v > 0))
                 except Exception as e:  # noqa: BLE001 - a failed half must not stop the other
                     row["status"] = f"unavailable: {e}"
                     log(f"[bench-micro]        {row['status']}")
@@ -363,7 +377,7 @@ def main():
                 rows.append(row)
 
     if args.merge and (out / "bench.json").is_file():
-        key = lambda r: (r["system"], r["dt"], r["steps"], r["code"])  # noqa: E731
+        key = lambda r: (r["system"], r["dt"], r["steps"], r["code"], r.get("repeat", 0))  # noqa: E731
         done = {key(r) for r in rows}
         old_rows = json.loads((out / "bench.json").read_text()).get("rows", [])
         kept = [r for r in old_rows if key(r) not in done]
@@ -379,8 +393,10 @@ def main():
             continue
         for q in rows:
             if (q["code"] == "lammps" and q["status"] == "ok" and q["system"] == r["system"]
-                    and q["dt"] == r["dt"] and q["steps"] == r["steps"]):
+                    and q["dt"] == r["dt"] and q["steps"] == r["steps"]
+                    and q.get("repeat", 0) == r.get("repeat", 0)):
                 ratios.append({"system": r["system"], "dt": r["dt"], "steps": r["steps"],
+                               "repeat": r.get("repeat", 0),
                                "speed_ratio_ours_over_lammps":
                                    r["particle_steps_per_second"] / q["particle_steps_per_second"]})
 
@@ -396,9 +412,18 @@ def main():
     log("")
     if ratios:
         log("speed ratio ours / LAMMPS (particle-steps/s, one core):")
+        by_case = {}
         for q in ratios:
-            mark = "  <- speed run" if abs(q["dt"] - SPEED_DT) < 1e-12 else ""
-            log(f"  {q['system']:8s} dt={q['dt']:<6g} {q['speed_ratio_ours_over_lammps']:.3f}{mark}")
+            by_case.setdefault((q["system"], q["dt"]), []).append(q["speed_ratio_ours_over_lammps"])
+        for (system, dt), values in by_case.items():
+            mark = "  <- speed run" if abs(dt - SPEED_DT) < 1e-12 else ""
+            if len(values) == 1:
+                log(f"  {system:8s} dt={dt:<6g} {values[0]:.3f}{mark}")
+            else:
+                v = sorted(values)
+                median = v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
+                log(f"  {system:8s} dt={dt:<6g} median {median:.3f} of {len(v)} "
+                    f"(range {v[0]:.3f}-{v[-1]:.3f}){mark}")
     else:
         log("speed ratio ours / LAMMPS: not available (no pair of successful runs)")
     for n in notes:
@@ -408,7 +433,7 @@ def main():
         log(f"NOTE: the 1-minute load average reached {max(load):.1f} on a {os.cpu_count()}-core machine "
             "during the runs: other work shared the cores, so the speeds are lower bounds.")
 
-    fields = ["system", "dim", "particles", "dt", "steps", "simulated_time", "code", "status",
+    fields = ["system", "dim", "particles", "dt", "steps", "simulated_time", "code", "repeat", "status",
               "particle_steps_per_second", "loop_seconds", "wall_seconds",
               "mean_kinetic_temperature", "temperature_sem", "thermo_rows", "load_before", "load_after"]
     with open(out / "bench.csv", "w", newline="") as f:

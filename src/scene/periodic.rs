@@ -8,7 +8,7 @@ use crate::io::case::SceneKind;
 use crate::io::output::{replica_file, Csv};
 use crate::io::Case;
 use crate::micro::stress::{batch_mean_stderr, deviatoric, StressMean, StressParts};
-use crate::sdpd::system::System;
+use crate::sdpd::system::{System, Timings};
 use crate::Result;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -73,6 +73,9 @@ pub struct ReplicaResult {
     pub hencky_strain: f64,
     /// Neighbour-list builds.
     pub list_builds: u64,
+    /// Wall time per phase of the step [s]: the profile behind a speed figure.
+    #[serde(default)]
+    pub timings: Timings,
     /// Time step.
     #[serde(deserialize_with = "crate::io::output::nan_f64")]
     pub dt: f64,
@@ -402,6 +405,7 @@ impl<const D: usize> Tally<D> {
             remaps: system.cell.remaps(),
             hencky_strain: system.cell.hencky_strain(),
             list_builds: system.list_builds(),
+            timings: system.timings,
             dt: system.dt(),
         }
     }

@@ -13,12 +13,12 @@ pub fn summation<const D: usize>(
     kernel_f: &mut Vec<f64>,
 ) {
     density.fill(kernel.w0());
-    kernel_f.clear();
-    kernel_f.reserve(pairs.len());
-    for ((&i, &j), &r) in pairs.i.iter().zip(&pairs.j).zip(&pairs.r) {
+    kernel_f.resize(pairs.len(), 0.0);
+    let per_pair = pairs.i.iter().zip(&pairs.j).zip(&pairs.r);
+    for (((&i, &j), &r), f_ij) in per_pair.zip(kernel_f.iter_mut()) {
         let (w, f) = kernel.w_f(r);
         density[i as usize] += w;
         density[j as usize] += w;
-        kernel_f.push(f);
+        *f_ij = f;
     }
 }

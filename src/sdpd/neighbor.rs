@@ -82,23 +82,34 @@ impl<const D: usize> Candidates<D> {
         pairs.j.resize(n, 0);
         pairs.rij.resize(n, Vector::<D>::zeros());
         pairs.r.resize(n, 0.0);
+        let Some(last) = n.checked_sub(1) else {
+            return;
+        };
         // Branch-free compaction: write every candidate, advance only past the close ones.
-        // The candidates are zipped rather than indexed, which drops their bounds checks.
+        // The candidates are zipped rather than indexed, which drops their bounds checks;
+        // the kept pairs' slot is clamped to the last (a no-op: it never passes the
+        // candidate's own index), which lets the compiler drop the four checks of the writes.
         let mut m = 0;
-        let (pi, pj, prij, pr) = (&mut pairs.i, &mut pairs.j, &mut pairs.rij, &mut pairs.r);
+        let (pi, pj) = (&mut pairs.i[..n], &mut pairs.j[..n]);
+        let (prij, pr) = (&mut pairs.rij[..n], &mut pairs.r[..n]);
         for ((&i, &j), &image) in self.i.iter().zip(&self.j).zip(&self.image) {
             let d = pos[i as usize] - pos[j as usize] - shifts[image as usize];
             let r2 = d.norm_squared();
-            pi[m] = i;
-            pj[m] = j;
-            prij[m] = d;
-            pr[m] = r2.sqrt();
+            let slot = m.min(last);
+            pi[slot] = i;
+            pj[slot] = j;
+            prij[slot] = d;
+            pr[slot] = r2;
             m += usize::from(r2 < rc2);
         }
         pairs.i.truncate(m);
         pairs.j.truncate(m);
         pairs.rij.truncate(m);
         pairs.r.truncate(m);
+        // The square roots in a loop of their own, over the kept pairs only (packed sqrtpd).
+        for r in pairs.r.iter_mut() {
+            *r = r.sqrt();
+        }
     }
 }
 
