@@ -192,6 +192,12 @@ fn targets(p: &TensileParams) -> Result<Vec<Target>> {
     for t in all {
         match merged.last_mut() {
             Some(last) if (t.time - last.time).abs() <= tol => {
+                // A snapshot within round-off of a sample is taken at the sample's time, so
+                // a run with snapshots steps to the same times, and gives the same bits, as
+                // one without.
+                if t.sample && !last.sample {
+                    last.time = t.time;
+                }
                 last.sample |= t.sample;
                 last.snapshots.extend(t.snapshots);
             }
@@ -330,5 +336,54 @@ impl<const D: usize> Driven<D> for FilmRun<'_, D> {
             self.film.stress(),
             last.map_or(1.0, |s| s.width_ratio)
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Snapshots on sample strains move no sample time by an ulp, on whichever side of the
+    /// sample their own time falls (14 x 0.05 is 0.7000000000000001, 3 x 0.1 is
+    /// 0.30000000000000004).
+    #[test]
+    fn snapshots_on_samples_keep_the_samples_times() {
+        for (sample_strain, snaps) in [(0.05, vec![0.7, 0.35, 1.0]), (0.1, vec![0.3, 0.7])] {
+            let p = TensileParams {
+                length: 8.0,
+                pull_speed: 1.0,
+                final_strain: 1.5,
+                sample_strain,
+                ..TensileParams::default()
+            };
+            let plain = targets(&p).unwrap();
+            let with = targets(&TensileParams {
+                snapshot_strains: snaps.clone(),
+                ..p.clone()
+            })
+            .unwrap();
+            let times = |t: &[Target]| t.iter().map(|x| x.time.to_bits()).collect::<Vec<_>>();
+            assert_eq!(times(&plain), times(&with), "sample_strain {sample_strain}");
+            let taken: usize = with.iter().map(|t| t.snapshots.len()).sum();
+            assert_eq!(taken, snaps.len());
+        }
+    }
+
+    /// A snapshot between samples is a target of its own.
+    #[test]
+    fn a_snapshot_between_samples_is_its_own_target() {
+        let p = TensileParams {
+            length: 8.0,
+            pull_speed: 1.0,
+            final_strain: 1.0,
+            sample_strain: 0.1,
+            snapshot_strains: vec![0.25],
+            ..TensileParams::default()
+        };
+        let t = targets(&p).unwrap();
+        assert_eq!(t.len(), 12);
+        let snap: Vec<_> = t.iter().filter(|x| !x.snapshots.is_empty()).collect();
+        assert_eq!(snap.len(), 1);
+        assert!(!snap[0].sample && (snap[0].time - 2.0).abs() < 1e-12);
     }
 }
