@@ -46,6 +46,9 @@ impl<const D: usize> PairVirial<D> {
     }
 }
 
+/// Pairs whose normals are drawn at a time: 256 x (D + 1) normals, 8 KiB in 3D, stay in L1.
+const NOISE_BLOCK: usize = 256;
+
 /// Pressures from the summation densities.
 pub fn pressures<const D: usize>(fluid: &Fluid, p: &mut Particles<D>) {
     for ((pr, d), m) in p.pressure.iter_mut().zip(&p.density).zip(&p.mass) {
@@ -76,40 +79,52 @@ pub fn pair_forces<const D: usize>(
     let shear_free = grad.iter().all(|&x| x == 0.0);
     let mut side = PairSide::of(p);
     let gauss = Ziggurat::get();
-    // The pair arrays are zipped rather than indexed, which drops their bounds checks.
-    let per_pair = pairs.i.iter().zip(&pairs.j).zip(&pairs.rij);
-    for (((&i, &j), &rij), (&r, &f)) in per_pair.zip(pairs.r.iter().zip(kernel_f)) {
-        let (i, j) = (i as usize, j as usize);
-        let e = if r > 0.0 {
-            rij * (1.0 / r)
-        } else {
-            Vector::<D>::zeros()
-        };
-
-        let (a, b) = (&side[i], &side[j]);
-        let fp = rij * ((a.p_d2 + b.p_d2) * f);
-
-        let mut vij = a.vel - b.vel;
-        if !shear_free {
-            vij += grad * rij;
-        }
-        let w = f * a.inv_d * b.inv_d;
-        let (fa, fb) = pair_friction(&fluid.friction, w, &vij, &e);
-
-        let mut total = fp + fa + fb;
-        let fr = rng
+    // The normals of a block of pairs are drawn in a loop of their own
+    // ([`Ziggurat::fill`]), in the order the pairs would draw them: the same numbers.
+    let per_pair = fluid.noise.normals_per_pair(D);
+    let mut normals = vec![0.0; NOISE_BLOCK * per_pair];
+    for start in (0..pairs.len()).step_by(NOISE_BLOCK) {
+        let end = (start + NOISE_BLOCK).min(pairs.len());
+        let noisy = rng
             .as_deref_mut()
-            .map(|g| fluid.noise.pair_force(w, inv_sqrt_dt, &e, gauss, g));
-        if let Some(fr) = &fr {
-            total += fr.total();
-        }
-        side[i].force += total;
-        side[j].force -= total;
-        if let Some(v) = virial.as_deref_mut() {
-            v.pressure += fp * rij.transpose();
-            v.viscous += newtonian_virial(&fa, &fb, &rij);
+            .map(|g| gauss.fill(g, &mut normals[..(end - start) * per_pair]));
+        // The pair arrays are zipped rather than indexed, which drops their bounds checks.
+        let geometry = pairs.i[start..end].iter().zip(&pairs.j[start..end]);
+        let geometry = geometry
+            .zip(&pairs.rij[start..end])
+            .zip(&pairs.r[start..end]);
+        let per_pair_data = geometry.zip(&kernel_f[start..end]);
+        for (((((&i, &j), &rij), &r), &f), z) in per_pair_data.zip(normals.chunks_exact(per_pair)) {
+            let (i, j) = (i as usize, j as usize);
+            let e = if r > 0.0 {
+                rij * (1.0 / r)
+            } else {
+                Vector::<D>::zeros()
+            };
+
+            let (a, b) = (&side[i], &side[j]);
+            let fp = rij * ((a.p_d2 + b.p_d2) * f);
+
+            let mut vij = a.vel - b.vel;
+            if !shear_free {
+                vij += grad * rij;
+            }
+            let w = f * a.inv_d * b.inv_d;
+            let (fa, fb) = pair_friction(&fluid.friction, w, &vij, &e);
+
+            let mut total = fp + fa + fb;
+            let fr = noisy.map(|()| fluid.noise.pair_force_from(w, inv_sqrt_dt, &e, z));
             if let Some(fr) = &fr {
-                v.noise += fr.virial(&rij);
+                total += fr.total();
+            }
+            side[i].force += total;
+            side[j].force -= total;
+            if let Some(v) = virial.as_deref_mut() {
+                v.pressure += fp * rij.transpose();
+                v.viscous += newtonian_virial(&fa, &fb, &rij);
+                if let Some(fr) = &fr {
+                    v.noise += fr.virial(&rij);
+                }
             }
         }
     }

@@ -45,7 +45,7 @@ impl Ziggurat {
 
     /// One standard normal variate.
     #[inline(always)]
-    pub fn sample<G: Rng>(&self, rng: &mut G) -> f64 {
+    pub fn sample<G: Rng + Clone>(&self, rng: &mut G) -> f64 {
         loop {
             let bits = rng.next_u64();
             let i = (bits & 0xff) as usize;
@@ -54,10 +54,26 @@ impl Ziggurat {
             if u.abs() < self.ratio[i] {
                 return u * self.x[i];
             }
-            if let Some(z) = self.slow(i, u, rng) {
+            // The rare slow path works on a copy, so the caller's stream is never passed
+            // by address: in [`Self::fill`]'s loop its state then stays in registers.
+            let mut copy = rng.clone();
+            let z = self.slow(i, u, &mut copy);
+            *rng = copy;
+            if let Some(z) = z {
                 return z;
             }
         }
+    }
+
+    /// Fill `out` with standard normals, the same numbers as `out.len()` calls of
+    /// [`Self::sample`]. The stream is copied into a local for the loop: through `&mut`
+    /// each draw waited on the stores of the last.
+    pub fn fill<G: Rng + Clone>(&self, rng: &mut G, out: &mut [f64]) {
+        let mut local = rng.clone();
+        for z in out.iter_mut() {
+            *z = self.sample(&mut local);
+        }
+        *rng = local;
     }
 
     #[cold]

@@ -105,12 +105,16 @@ impl ThermalNoise {
         self.a_amp == 0.0 && self.b_amp == 0.0
     }
 
-    /// The random force on i from j for one pair and one step: `w` = F_ij/(d_i d_j),
-    /// `inv_sqrt_dt` = 1/sqrt(dt), `e` the unit pair vector. D standard normals for the
-    /// isotropic part and one more for the central part, none when b = 0 (2D at zeta = 0),
-    /// instead of the D(D+1)/2 + 1 of a Wiener matrix.
-    #[inline(always)]
-    pub fn pair_force<const D: usize, R: Rng>(
+    /// Standard normals one pair's force takes: D for the isotropic part and one more for
+    /// the central part, none when b = 0 (2D at zeta = 0), instead of the D(D+1)/2 + 1 of a
+    /// Wiener matrix.
+    pub fn normals_per_pair(&self, dim: usize) -> usize {
+        dim + usize::from(self.b_amp != 0.0)
+    }
+
+    /// The random force on i from j for one pair and one step, drawing its normals from
+    /// `rng`: `w` = F_ij/(d_i d_j), `inv_sqrt_dt` = 1/sqrt(dt), `e` the unit pair vector.
+    pub fn pair_force<const D: usize, R: Rng + Clone>(
         &self,
         w: f64,
         inv_sqrt_dt: f64,
@@ -118,12 +122,31 @@ impl ThermalNoise {
         gauss: &Ziggurat,
         rng: &mut R,
     ) -> PairNoise<D> {
+        let mut z = [0.0; 4];
+        let z = &mut z[..self.normals_per_pair(D)];
+        for x in z.iter_mut() {
+            *x = gauss.sample(rng);
+        }
+        self.pair_force_from(w, inv_sqrt_dt, e, z)
+    }
+
+    /// The same force from the pair's standard normals `z` ([`Self::normals_per_pair`] of
+    /// them, in the order [`Self::pair_force`] draws them), so the pair loop can draw a
+    /// block of pairs' normals in a loop of their own.
+    #[inline(always)]
+    pub fn pair_force_from<const D: usize>(
+        &self,
+        w: f64,
+        inv_sqrt_dt: f64,
+        e: &Vector<D>,
+        z: &[f64],
+    ) -> PairNoise<D> {
         let s = w.sqrt() * inv_sqrt_dt;
-        let a = Vector::<D>::from_fn(|_, _| gauss.sample(rng)) * (self.a_amp * s);
+        let a = Vector::<D>::from_fn(|k, _| z[k]) * (self.a_amp * s);
         let b = if self.b_amp == 0.0 {
             Vector::<D>::zeros()
         } else {
-            e * (self.b_amp * s * gauss.sample(rng))
+            e * (self.b_amp * s * z[D])
         };
         PairNoise { a, b }
     }
