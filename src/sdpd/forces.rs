@@ -48,6 +48,8 @@ impl<const D: usize> PairVirial<D> {
 
 /// Pairs whose normals are drawn at a time: 256 x (D + 1) normals, 8 KiB in 3D, stay in L1.
 const NOISE_BLOCK: usize = 256;
+/// At most D + 1 normals per pair (`ThermalNoise::normals_per_pair`), D <= 3.
+const MAX_NORMALS_PER_PAIR: usize = 4;
 
 /// Pressures from the summation densities.
 pub fn pressures<const D: usize>(fluid: &Fluid, p: &mut Particles<D>) {
@@ -82,7 +84,7 @@ pub fn pair_forces<const D: usize>(
     // The normals of a block of pairs are drawn in a loop of their own
     // ([`Ziggurat::fill`]), in the order the pairs would draw them: the same numbers.
     let per_pair = fluid.noise.normals_per_pair(D);
-    let mut normals = vec![0.0; NOISE_BLOCK * per_pair];
+    let mut normals = [0.0; NOISE_BLOCK * MAX_NORMALS_PER_PAIR];
     for start in (0..pairs.len()).step_by(NOISE_BLOCK) {
         let end = (start + NOISE_BLOCK).min(pairs.len());
         let noisy = rng

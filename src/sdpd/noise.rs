@@ -15,8 +15,6 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use super::gauss::Ziggurat;
-
 use super::viscous::Friction;
 
 /// The random stream of every simulation: xoshiro256++ (256-bit state, period 2^256 - 1,
@@ -112,27 +110,11 @@ impl ThermalNoise {
         dim + usize::from(self.b_amp != 0.0)
     }
 
-    /// The random force on i from j for one pair and one step, drawing its normals from
-    /// `rng`: `w` = F_ij/(d_i d_j), `inv_sqrt_dt` = 1/sqrt(dt), `e` the unit pair vector.
-    pub fn pair_force<const D: usize, R: Rng + Clone>(
-        &self,
-        w: f64,
-        inv_sqrt_dt: f64,
-        e: &Vector<D>,
-        gauss: &Ziggurat,
-        rng: &mut R,
-    ) -> PairNoise<D> {
-        let mut z = [0.0; 4];
-        let z = &mut z[..self.normals_per_pair(D)];
-        for x in z.iter_mut() {
-            *x = gauss.sample(rng);
-        }
-        self.pair_force_from(w, inv_sqrt_dt, e, z)
-    }
-
-    /// The same force from the pair's standard normals `z` ([`Self::normals_per_pair`] of
-    /// them, in the order [`Self::pair_force`] draws them), so the pair loop can draw a
-    /// block of pairs' normals in a loop of their own.
+    /// The random force on i from j for one pair and one step: `w` = F_ij/(d_i d_j),
+    /// `inv_sqrt_dt` = 1/sqrt(dt), `e` the unit pair vector, `z` the pair's standard normals
+    /// ([`Self::normals_per_pair`] of them: the isotropic part's D, then the central
+    /// part's). Taking them ready-made lets the pair loop draw a block of pairs' normals in
+    /// a loop of their own ([`super::gauss::Ziggurat::fill`]).
     #[inline(always)]
     pub fn pair_force_from<const D: usize>(
         &self,
@@ -155,6 +137,21 @@ impl ThermalNoise {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sdpd::gauss::Ziggurat;
+
+    /// One pair's random force with its normals drawn as the pair loop draws them.
+    fn pair_force<const D: usize>(
+        noise: &ThermalNoise,
+        w: f64,
+        dt: f64,
+        e: &Vector<D>,
+        rng: &mut Stream,
+    ) -> PairNoise<D> {
+        let mut z = [0.0; 4];
+        let z = &mut z[..noise.normals_per_pair(D)];
+        Ziggurat::get().fill(rng, z);
+        noise.pair_force_from(w, 1.0 / dt.sqrt(), e, z)
+    }
 
     /// Fluctuation–dissipation at the pair level: Cov(f dt) = 2 kBT dt w (a I + b e e^T).
     fn check<const D: usize>() {
@@ -167,10 +164,7 @@ mod tests {
         let n = 400_000;
         let mut cov = crate::geometry::Matrix::<D>::zeros();
         for _ in 0..n {
-            let f = noise
-                .pair_force(w, 1.0 / dt.sqrt(), &e, Ziggurat::get(), &mut rng)
-                .total()
-                * dt;
+            let f = pair_force(&noise, w, dt, &e, &mut rng).total() * dt;
             cov += f * f.transpose();
         }
         cov /= n as f64;
@@ -209,10 +203,7 @@ mod tests {
                     break g.normalize();
                 }
             };
-            let s = noise
-                .pair_force(w, 1.0 / dt.sqrt(), &e, Ziggurat::get(), &mut rng)
-                .virial(&e)
-                * dt;
+            let s = pair_force(&noise, w, dt, &e, &mut rng).virial(&e) * dt;
             for (p, q) in (0..m).flat_map(|p| (0..m).map(move |q| (p, q))) {
                 cov[p * m + q] += s[p] * s[q] / dt;
             }
