@@ -41,10 +41,15 @@ function value(line) { sub(/^[^ ]+( [^ ]+)*   */, "", line); return line }  # af
     if (match($0, /; [0-9]+ SAOS/)) { saos[nk] = substr($0, RSTART + 2) + 0 }
     if (match($0, /<= [0-9]+ formation/)) { form[nk] = substr($0, RSTART + 3) + 0 }
 }
-# The model's measured constants (one place): the micro rate per core when -v rate is 0
-# (scripts/bench-network, one idle core), the macro rate per macro rank (scripts/bench-macro)
-# and the exchange's cost per worker and interval [s].
-BEGIN { RATE2 = 1.3e6; RATE3 = 2.4e5; MACRORATE = 8.25e5; MSGCOST = 2e-6 }
+# The model's measured constants, as the plan states them (src/scene/cost.rs): the micro
+# rate per core (used when -v rate is 0), the macro rate per macro rank and the exchange's
+# cost per worker and interval [s].
+function after(line, word,   rest, parts) {
+    rest = substr(line, index(line, word " ") + length(word) + 1)
+    split(rest, parts, " ")
+    return parts[1] + 0
+}
+/^cost model  / { MODELRATE = after($0, "micro"); MACRORATE = after($0, "macro"); MSGCOST = after($0, "exchange") }
 # Tensile, per coupling interval (synchronous): the micro boxes of the busiest rank,
 # ceil(M/R), each its steps (no per-interval overhead: the boxes keep their neighbour lists
 # across intervals); the macro steps on the macro ranks (one per 20 000 particles); MSGCOST
@@ -72,7 +77,8 @@ END {
     if (bad) exit 2
     if (!dim) fail("no dimension in the --check output")
     if (!ntasks) ntasks = memtasks  # scene saos states its tasks on the memory line
-    if (rate == 0) rate = (dim == 3 ? RATE3 : RATE2)
+    if (!MODELRATE || !MACRORATE || !MSGCOST) fail("no cost model in the --check output")
+    if (rate == 0) rate = MODELRATE
     if (scene == "tensile") {
         if (!msims || cost == "" || cost == "unknown" || !ttot || !ipu || !boxn)
             fail("the --check output lacks the micro simulations, cost, simulated time, coupling interval or box size")

@@ -4,6 +4,7 @@
 pub mod calibrate;
 pub mod channel;
 pub mod checkpoints;
+pub mod cost;
 pub mod coupled;
 pub mod film;
 pub mod form;
@@ -77,6 +78,7 @@ pub fn plan(case: &Case, machine: &Machine) -> Result<Plan> {
         )),
     }?;
     plan.lines.extend(memory::plan_lines(&memory, machine));
+    plan.lines.push(cost::plan_line(case.dim));
     Ok(plan)
 }
 

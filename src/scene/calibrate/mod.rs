@@ -77,12 +77,6 @@ pub const MAX_ERROR: f64 = 0.2;
 pub const SHEAR_RATE: f64 = 0.05;
 const SHEAR_STRAINS: (f64, f64) = (0.2, 0.5);
 
-/// Particle-steps per second and core of the 2D network box (README, bench-network), for
-/// the plan's wall-time estimate.
-const RATE_2D: f64 = 1.3e6;
-/// The same for the 3D box.
-const RATE_3D: f64 = 2.4e5;
-
 // ---------------------------------------------------------------------------------------
 // The sweep.
 // ---------------------------------------------------------------------------------------
@@ -906,7 +900,7 @@ fn cost_lines<const D: usize>(
             * (saos_steps + form_steps)
             * n as f64;
     }
-    let rate = if D == 2 { RATE_2D } else { RATE_3D };
+    let rate = crate::scene::cost::micro_rate(D);
     lines.push(("particles per realization".into(), n.to_string()));
     lines.push((
         "cost estimate".into(),
