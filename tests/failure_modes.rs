@@ -4,9 +4,9 @@
 //! purpose and each read back as its own `failure_mode` in summary.json:
 //!
 //! - `neck`: a Newtonian film (no network) with particle shifting thins without end, as the
-//!   continuum says, until its narrowest section is about 3 particle spacings wide, and parts
+//!   continuum says, until its narrowest section is under 2 particle spacings wide, and parts
 //!   there. The strain of that pinch-off is set by the resolution: it moves out when the film
-//!   is refined (nx 12 -> 16), while the narrowest width at it stays 2-4 spacings.
+//!   is refined (nx 12 -> 16), while the narrowest width at it stays 1-4 spacings.
 //! - `tensile_instability`: the same film without a remedy (and the clumping guard relaxed
 //!   so that it runs on) loses its load at a small strain while still 4 or more spacings wide
 //!   everywhere, its closest pairs having come within half a spacing: the particles clump
@@ -63,13 +63,15 @@ fn newtonian(name: &str, nx: usize, strain: f64, extra: &[&str]) -> Value {
 
 #[test]
 fn a_newtonian_neck_parts_at_the_resolution_and_a_film_without_remedy_tears_wide() {
-    // Measured: nx 12 parts at strain 2.26 (narrowest 3.0 dx), nx 16 at 2.98 (3.3 dx).
+    // Measured: nx 12 parts at strain 2.26 (narrowest 1.8 dx), nx 16 at 2.98 (1.5 dx). (The
+    // scan with the mid window stretched with the film, which averaged the neck over
+    // 3 rows x (1 + strain), read 3.0 and 3.3.)
     let coarse = newtonian("neck-12", 12, 2.7, &[]);
     let fine = newtonian("neck-16", 16, 3.4, &["tensile.sample_strain=0.02"]);
     for c in [&coarse, &fine] {
         assert_eq!(c["failure_mode"], "neck", "{c}");
         let w = f(c, "narrowest_at_failure");
-        assert!((2.0..4.0).contains(&w), "narrowest at the pinch-off {w} dx");
+        assert!((1.0..4.0).contains(&w), "narrowest at the pinch-off {w} dx");
     }
     let (e12, e16) = (f(&coarse, "failure_strain"), f(&fine, "failure_strain"));
     assert!(

@@ -160,8 +160,8 @@ fn tensile_signatures_of_ad1_to_ad4() {
     // Its boxes lose their network stress in extension first of the four
     // (tests/network_extension.rs), but the film's load goes late if at all: nothing fails
     // before strain 1.4, and only AD3's failures are its network's (study, seeds 1-4: AD3 at
-    // 1.425 and 1.45, by its network, AD1 once at 1.45 with its network intact; here AD3 at
-    // 1.45). README, "What failure is in this model".
+    // 1.425 and 1.45, by its network, AD1 once at 1.45 by its neck next to the pulled clamp;
+    // here AD3 at 1.45). README, "What failure is in this model".
     let broken = |c: &(Vec<Point>, CurveFigures)| c.1.broken_at_failure;
     assert!(broken(ad3) > 0.15, "AD3's bonds broken: {}", broken(ad3));
     for (s, other) in [("ad1", ad1), ("ad4", ad4)] {

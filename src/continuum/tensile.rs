@@ -426,11 +426,7 @@ impl<const D: usize> Film<D> {
     /// hat window w = max(0, 1 - |y - y0|/H), over the window's integral H (3D: the square
     /// root of the cross-section), from the gathered fluid records (summed in id order).
     pub fn width_at(&self, fluid: &[Record<D>], y0: f64, half: f64) -> f64 {
-        let volume: f64 = fluid
-            .iter()
-            .map(|r| (1.0 - (r.pos[1] - y0).abs() / half).max(0.0) / r.density)
-            .sum();
-        (volume / half).powf(1.0 / (D as f64 - 1.0))
+        hat_width(fluid, y0, half)
     }
 
     /// The fluid records of all ranks, indexed by global id (collective).
@@ -463,12 +459,8 @@ impl<const D: usize> Film<D> {
             / ((hi - lo) as f64 * self.spacing[1]);
         let h = s.kernel().support();
         let bottom = s.walls[0].surface;
-        let (mut y, mut narrowest) = (bottom + h + half, f64::INFINITY);
-        while y <= bottom + self.gap() - h - half {
-            narrowest = narrowest.min(self.width_at(&fluid, y, half));
-            y += half;
-        }
-        let min_width_particles = narrowest.min(self.width_at(&fluid, mid, half)) / self.spacing[0];
+        let neck = narrowest(&fluid, bottom + h, bottom + self.gap() - h, h);
+        let min_width_particles = neck.min(self.width_at(&fluid, mid, half)) / self.spacing[0];
         Sample {
             time: s.time,
             strain: self.strain(),
@@ -589,4 +581,76 @@ pub fn fluid_positions<const D: usize>(p: &TensileParams) -> Result<Vec<Vector<D
 pub fn fluid_count<const D: usize>(p: &TensileParams) -> Result<usize> {
     let (_, _, ny, nx, _) = lattice(p)?;
     Ok(nx.pow(D as u32 - 1) * ny)
+}
+
+/// Mean width of the film around height `y0` (see [`TensileFilm::width_at`]).
+fn hat_width<const D: usize>(fluid: &[Record<D>], y0: f64, half: f64) -> f64 {
+    let volume: f64 = fluid
+        .iter()
+        .map(|r| (1.0 - (r.pos[1] - y0).abs() / half).max(0.0) / r.density)
+        .sum();
+    (volume / half).powf(1.0 / (D as f64 - 1.0))
+}
+
+/// The narrowest section between heights `lo` and `hi` (one kernel support `h` from each
+/// wall): hat widths of half-height h, every h/2. The window stays h in the current frame,
+/// not the mid window's 3 rows stretched with the film, so a neck shorter than the stretched
+/// window is not averaged away, and the scan reaches a neck next to a clamp (a window
+/// reaching a wall's surface only meets the gap of under a spacing left there).
+fn narrowest<const D: usize>(fluid: &[Record<D>], lo: f64, hi: f64, h: f64) -> f64 {
+    let steps = ((hi - lo) / (0.5 * h)).floor().max(0.0) as usize;
+    (0..=steps)
+        .map(|k| hat_width(fluid, lo + 0.5 * h * k as f64, h))
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Matrix, Vector};
+
+    /// A 2D film on a square lattice of spacing `dx`, `rows` rows from y = dx/2, each row
+    /// `across(y)` particles wide, every particle of volume dx^2.
+    fn lattice(dx: f64, rows: usize, across: impl Fn(f64) -> usize) -> Vec<Record<2>> {
+        let mut out = Vec::new();
+        for r in 0..rows {
+            let y = (r as f64 + 0.5) * dx;
+            for c in 0..across(y) {
+                out.push(Record {
+                    gid: out.len() as u64,
+                    wall: None,
+                    mass: 1.0,
+                    pos: Vector::<2>::new((c as f64 + 0.5) * dx, y),
+                    vel: Vector::<2>::zeros(),
+                    density: 1.0 / (dx * dx),
+                    polymer_stress: Matrix::<2>::zeros(),
+                    solvent_stress: Matrix::<2>::zeros(),
+                    implicit_stress: Matrix::<2>::zeros(),
+                    implicit_shadow: Matrix::<2>::zeros(),
+                    broken_fraction: 0.0,
+                });
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_narrowest_section_is_found_next_to_a_clamp() {
+        // 60 rows of 8 (height 5 at dx 1/12, h = 3 dx) with 3 rows of 2 at 0.55 below the top,
+        // where the AD1 film (seed 2) parted at strain 1.45: the old scan, stopping h plus the
+        // stretched window (3 rows x 2.5) short of the wall, read 4.4 spacings there.
+        let dx = 1.0 / 12.0;
+        let (height, h) = (5.0, 3.0 * dx);
+        let neck = |y: f64| (y - (height - 0.55)).abs() < 1.5 * dx;
+        let film = lattice(dx, 60, |y| if neck(y) { 2 } else { 8 });
+        let w = narrowest(&film, h, height - h, h) / dx;
+        assert!(
+            w < 4.0,
+            "a 2-wide neck next to the clamp reads {w} spacings"
+        );
+        // The same film without the neck: its width, 8 spacings, to a few percent.
+        let plain = lattice(dx, 60, |_| 8);
+        let w = narrowest(&plain, h, height - h, h) / dx;
+        assert!((w - 8.0).abs() < 0.3, "a uniform film reads {w} spacings");
+    }
 }
