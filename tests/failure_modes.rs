@@ -78,7 +78,7 @@ fn a_newtonian_neck_parts_at_the_resolution_and_a_film_without_remedy_tears_wide
         e16 > e12 + 0.3,
         "the pinch-off moves out with the resolution: {e12} (nx 12) -> {e16} (nx 16)"
     );
-    // Measured: the load gone at strain 0.19, the film 8.9 dx wide, pairs at 0.35 dx.
+    // Measured: the load gone at strain 0.24, the film 9.1 dx wide, pairs at 0.40 dx.
     let relaxed = [
         "tensile.remedy=none",
         "tensile.min_distance=0.001",
