@@ -583,7 +583,7 @@ pub fn fluid_count<const D: usize>(p: &TensileParams) -> Result<usize> {
     Ok(nx.pow(D as u32 - 1) * ny)
 }
 
-/// Mean width of the film around height `y0` (see [`TensileFilm::width_at`]).
+/// Mean width of the film around height `y0` (see [`Film::width_at`]).
 fn hat_width<const D: usize>(fluid: &[Record<D>], y0: f64, half: f64) -> f64 {
     let volume: f64 = fluid
         .iter()
@@ -637,8 +637,9 @@ mod tests {
     #[test]
     fn the_narrowest_section_is_found_next_to_a_clamp() {
         // 60 rows of 8 (height 5 at dx 1/12, h = 3 dx) with 3 rows of 2 at 0.55 below the top,
-        // where the AD1 film (seed 2) parted at strain 1.45: the old scan, stopping h plus the
-        // stretched window (3 rows x 2.5) short of the wall, read 4.4 spacings there.
+        // where the AD1 film (seed 2) parted at strain 1.45. The old scan, stopping h plus the
+        // stretched window (3 rows x 2.5) short of the wall and averaging over it, read 7.3
+        // spacings on this film (and 4.4 on the AD1 film).
         let dx = 1.0 / 12.0;
         let (height, h) = (5.0, 3.0 * dx);
         let neck = |y: f64| (y - (height - 0.55)).abs() < 1.5 * dx;
