@@ -214,7 +214,7 @@ def read_thermo_csv(path):
     return temps
 
 
-def run_ours(args, sysp, dt, steps, wdir):
+def run_ours(args, sysp, dt, steps, wdir, sets=()):
     binary = Path(args.ours)
     if not binary.is_file():
         raise RuntimeError(f"{binary} not found (cargo build --release failed or was skipped)")
@@ -227,6 +227,8 @@ def run_ours(args, sysp, dt, steps, wdir):
         "--set", f"time.dt={dt}", "--set", f"time.steps={steps}",
         "--set", f"time.t_average_from={t_avg:g}",
     ]
+    for kv in sets:
+        cmd += ["--set", kv]
     t0 = time.monotonic()
     p = subprocess.run(cmd, cwd=args.root, env=one_thread_env(), stdout=subprocess.PIPE,
                        stderr=subprocess.STDOUT, text=True)
@@ -297,6 +299,35 @@ def loadavg():
         return None
 
 
+def noise_share(rows, ratios):
+    """With --noise-share: per (system, dt, repeat), the noise's seconds (the kBT = 1 pair phase
+    minus the kBT = 0 one), its share of the kBT = 1 step, and the ratio to LAMMPS the step
+    would reach without it (the other phases as measured at kBT = 1: at kBT = 0 the
+    particles hardly move and the list is rebuilt less often)."""
+    def same(a, b):
+        return all(a.get(k) == b.get(k) for k in ("system", "dt", "steps", "repeat"))
+    found = False
+    for r in rows:
+        if r["code"] != "ours" or r["status"] != "ok":
+            continue
+        q = next((q for q in rows if q["code"] == "ours-kbt0" and q["status"] == "ok"
+                  and same(q, r)), None)
+        if q is None:
+            continue
+        total = sum(r["phase_seconds"].values())
+        noise = r["phase_seconds"].get("pairs", 0.0) - q["phase_seconds"].get("pairs", 0.0)
+        if total <= 0:
+            continue
+        if not found:
+            log("the noise's share of our step (kBT = 1 against 0, pair phase):")
+            found = True
+        ratio = next((x["speed_ratio_ours_over_lammps"] for x in ratios if same(x, r)), None)
+        ceiling = f", without it {ratio / (1 - noise / total):.2f}x LAMMPS" if ratio else ""
+        log(f"  {r['system']:8s} dt={r['dt']:<6g} repeat {r.get('repeat', 0)}: noise {noise:.2f} s "
+            f"of {total:.2f} s ({100 * noise / total:.0f}%){ceiling}")
+        r["noise_share"] = noise / total
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--root", type=Path, default=Path(__file__).resolve().parents[2])
@@ -314,6 +345,10 @@ def main():
                     help="run each pair of codes N times, alternating which goes first, and report "
                          "the median and range of the paired ratios (this VM's speed drifts by "
                          "tens of percent between runs)")
+    ap.add_argument("--noise-share", action="store_true",
+                    help="also run ours with kBT = 0 (no normals, no noise force), alternated with "
+                         "the kBT = 1 run, and report the noise's share of the step (the pair "
+                         "phase's difference) and the ratio to LAMMPS the step would have without it")
     ap.add_argument("--merge", action="store_true",
                     help="keep the rows of an earlier bench.json in --out that this run does not redo")
     args = ap.parse_args()
@@ -328,6 +363,8 @@ def main():
     wanted = set(args.systems.split(","))
     dts_filter = [float(x) for x in args.dts.split(",")] if args.dts else None
     codes = ["ours", "lammps"] if args.only == "both" else [args.only]
+    if args.noise_share and "ours" in codes:
+        codes.insert(codes.index("ours") + 1, "ours-kbt0")
     if "lammps" in codes and not args.lmp:
         sys.exit("bench_micro: --lmp is required for the LAMMPS runs")
 
@@ -351,6 +388,8 @@ def main():
                 try:
                     if code == "lammps":
                         r = run_lammps(args, sysp, dt, steps, out / "lammps" / tag)
+                    elif code == "ours-kbt0":
+                        r = run_ours(args, sysp, dt, steps, out / "ours-kbt0" / tag, ["sdpd.kbt=0"])
                     else:
                         r = run_ours(args, sysp, dt, steps, out / "ours" / tag)
                     row.update(r)
@@ -426,6 +465,7 @@ def main():
                     f"(range {v[0]:.3f}-{v[-1]:.3f}){mark}")
     else:
         log("speed ratio ours / LAMMPS: not available (no pair of successful runs)")
+    noise_share(rows, ratios)
     for n in notes:
         log(f"NOTE: {n}")
     load = [x for r in rows for x in (r.get("load_before"), r.get("load_after")) if x is not None]
