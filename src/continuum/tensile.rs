@@ -416,17 +416,10 @@ impl<const D: usize> Film<D> {
         ((hi - lo) * nx / (nx - 1.0), y / self.rows[k].len() as f64)
     }
 
-    /// The mid-height window: centre L/2 and half-width H = 3 dy L/L0 (see [`Self::width_at`]).
+    /// The mid-height window: centre L/2 and half-width H = 3 dy L/L0 (see [`hat_width`]).
     pub fn mid_window(&self) -> (f64, f64) {
         let mid = self.system.walls[0].surface + 0.5 * self.gap();
         (mid, 3.0 * self.spacing[1] * self.gap() / self.params.length)
-    }
-
-    /// Mean width of the film around height `y0`: the particle volumes 1/d_i weighted by the
-    /// hat window w = max(0, 1 - |y - y0|/H), over the window's integral H (3D: the square
-    /// root of the cross-section), from the gathered fluid records (summed in id order).
-    pub fn width_at(&self, fluid: &[Record<D>], y0: f64, half: f64) -> f64 {
-        hat_width(fluid, y0, half)
     }
 
     /// The fluid records of all ranks, indexed by global id (collective).
@@ -450,7 +443,8 @@ impl<const D: usize> Film<D> {
         let p = &self.params;
         let fluid = self.gather_fluid();
         let (mid, half) = self.mid_window();
-        let width_ratio = self.width_at(&fluid, mid, half) / p.width;
+        let mid_width = hat_width(&fluid, mid, half);
+        let width_ratio = mid_width / p.width;
         let section = |w: f64| w.powi(D as i32 - 1);
         let area0 = section(p.width) * p.length;
         let volume: f64 = fluid.iter().map(|r| 1.0 / r.density).sum();
@@ -460,7 +454,7 @@ impl<const D: usize> Film<D> {
         let h = s.kernel().support();
         let bottom = s.walls[0].surface;
         let neck = narrowest(&fluid, bottom + h, bottom + self.gap() - h, h);
-        let min_width_particles = neck.min(self.width_at(&fluid, mid, half)) / self.spacing[0];
+        let min_width_particles = neck.min(mid_width) / self.spacing[0];
         Sample {
             time: s.time,
             strain: self.strain(),
@@ -583,7 +577,9 @@ pub fn fluid_count<const D: usize>(p: &TensileParams) -> Result<usize> {
     Ok(nx.pow(D as u32 - 1) * ny)
 }
 
-/// Mean width of the film around height `y0` (see [`Film::width_at`]).
+/// Mean width of the film around height `y0`: the particle volumes 1/d_i weighted by the hat
+/// window w = max(0, 1 - |y - y0|/H), H = `half`, over the window's integral H (3D: the square
+/// root of the cross-section), from the gathered fluid records (summed in id order).
 fn hat_width<const D: usize>(fluid: &[Record<D>], y0: f64, half: f64) -> f64 {
     let volume: f64 = fluid
         .iter()

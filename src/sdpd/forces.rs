@@ -5,7 +5,7 @@
 use super::fluid::Fluid;
 use super::gauss::Ziggurat;
 use super::neighbor::PairList;
-use super::noise::Stream;
+use super::noise::{Stream, MAX_NORMALS_PER_PAIR};
 use super::particles::Particles;
 use super::viscous::{newtonian_virial, pair_friction};
 use crate::geometry::{Matrix, Vector};
@@ -48,8 +48,6 @@ impl<const D: usize> PairVirial<D> {
 
 /// Pairs whose normals are drawn at a time: 256 x (D + 1) normals, 8 KiB in 3D, stay in L1.
 const NOISE_BLOCK: usize = 256;
-/// At most D + 1 normals per pair (`ThermalNoise::normals_per_pair`), D <= 3.
-const MAX_NORMALS_PER_PAIR: usize = 4;
 
 /// Pressures from the summation densities.
 pub fn pressures<const D: usize>(fluid: &Fluid, p: &mut Particles<D>) {

@@ -49,6 +49,10 @@ pub fn stream_from_state(words: [u64; 4]) -> Stream {
     Xoshiro256PlusPlus::from_seed(seed)
 }
 
+/// The most standard normals one pair's force takes ([`ThermalNoise::normals_per_pair`]:
+/// D + 1, D <= 3).
+pub const MAX_NORMALS_PER_PAIR: usize = 4;
+
 /// Noise amplitudes per unit sqrt(F_ij/(d_i d_j)), one per friction part.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThermalNoise {
@@ -147,7 +151,7 @@ mod tests {
         e: &Vector<D>,
         rng: &mut Stream,
     ) -> PairNoise<D> {
-        let mut z = [0.0; 4];
+        let mut z = [0.0; MAX_NORMALS_PER_PAIR];
         let z = &mut z[..noise.normals_per_pair(D)];
         Ziggurat::get().fill(rng, z);
         noise.pair_force_from(w, 1.0 / dt.sqrt(), e, z)
